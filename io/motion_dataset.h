@@ -18,6 +18,8 @@
 #include <string>
 #include <vector>
 
+#include <yaml-cpp/yaml.h>
+
 #include "io/motion.h"
 #include "io/motion_file.h"
 
@@ -54,6 +56,9 @@ struct DatasetOptions {
 
 // Error(kConfig) naming file and field for a bad value or an unknown key.
 DatasetOptions read_dataset_options(const std::string& yaml_path);
+// The `canonical:` mapping of a dataset config (also stored in behavior model files); `where`
+// names it in errors.
+CanonicalOptions read_canonical_options(const YAML::Node& node, const std::string& where);
 
 struct DatasetClip {
   std::string source;   // MotionSource::name

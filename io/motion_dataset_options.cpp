@@ -60,6 +60,21 @@ void DatasetOptions::validate() const {
   canonical.validate();
 }
 
+CanonicalOptions read_canonical_options(const YAML::Node& node, const std::string& where) {
+  CanonicalOptions o;
+  io::ConfigReader c(node, where);
+  std::string mode = "canonical";
+  c.read("mode", mode);
+  c.read("normalize_scale", o.normalize_scale);
+  c.read("reference_stature_m", o.reference_stature_m);
+  c.reject_unknown();
+  if (mode == "canonical") o.mode = CanonicalOptions::Mode::kCanonical;
+  else if (mode == "absolute") o.mode = CanonicalOptions::Mode::kAbsolute;
+  else throw Error(ErrorCode::kConfig, where + ".mode = '" + mode + "': must be canonical or absolute");
+  o.validate();
+  return o;
+}
+
 DatasetOptions read_dataset_options(const std::string& yaml_path) {
   const YAML::Node root = io::load_yaml_file(yaml_path);
   DatasetOptions o;
@@ -73,17 +88,7 @@ DatasetOptions read_dataset_options(const std::string& yaml_path) {
   in.read("dedupe_cmu_takes", o.dedupe_cmu_takes);
   in.read("cmu_index", o.cmu_index);
   const YAML::Node canonical = in.child("canonical");
-  if (canonical) {
-    io::ConfigReader c(canonical, yaml_path + ":canonical");
-    std::string mode = "canonical";
-    c.read("mode", mode);
-    c.read("normalize_scale", o.canonical.normalize_scale);
-    c.read("reference_stature_m", o.canonical.reference_stature_m);
-    c.reject_unknown();
-    if (mode == "canonical") o.canonical.mode = CanonicalOptions::Mode::kCanonical;
-    else if (mode == "absolute") o.canonical.mode = CanonicalOptions::Mode::kAbsolute;
-    else throw Error(ErrorCode::kConfig, yaml_path + ":canonical.mode = '" + mode + "': must be canonical or absolute");
-  }
+  if (canonical) o.canonical = read_canonical_options(canonical, yaml_path + ":canonical");
   const YAML::Node sources = in.child("sources");
   if (sources && !sources.IsSequence())
     throw Error(ErrorCode::kConfig, yaml_path + ":sources: must be a list of sources");

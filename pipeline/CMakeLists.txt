@@ -10,10 +10,15 @@ add_library(reenact_pipeline
   cli/dataset.cpp
   cli/pose.cpp
   pose_overlay.cpp
+  file_output.cpp
+  loss_plot.cpp
+  dataset_input.cpp
+  cli/train.cpp
+  cli/behavior.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pipeline
-  PUBLIC reenact_io reenact_pose
+  PUBLIC reenact_io reenact_pose reenact_behavior
   PRIVATE ${TORCH_LIBRARIES} CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt ${CMAKE_DL_LIBS})
 
 add_executable(reenact main.cpp)

@@ -65,6 +65,8 @@ int main(int argc, char** argv) {
   reenact::pipeline::add_motion(app, global, run);
   reenact::pipeline::add_dataset(app, global, run);
   reenact::pipeline::add_pose(app, global, run);
+  reenact::pipeline::add_train(app, global, run);
+  reenact::pipeline::add_behavior(app, global, run);
 
   try {
     app.parse(argc, argv);

@@ -12,6 +12,7 @@
 #include "io/error.h"
 #include "io/video_reader.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/file_output.h"
 #include "pipeline/progress.h"
 
 namespace reenact::pipeline {
@@ -35,25 +36,6 @@ void prepare_dir(const std::string& dir) {
     throw Error(ErrorCode::kOutput, "cannot write frames to '" + dir + "': it is a file, not a folder");
   fs::create_directories(dir, ec);
   if (ec) throw Error(ErrorCode::kOutput, "cannot create folder '" + dir + "': " + ec.message());
-}
-
-// PNG written to a part file and renamed, so an interrupted dump never leaves a truncated image.
-void write_png(const cv::Mat& bgr, const fs::path& path) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", bgr, png)) throw Error(ErrorCode::kOutput, "cannot encode '" + path.string() + "'");
-  const fs::path part = path.string() + ".part";
-  {
-    std::ofstream out(part, std::ios::binary);
-    out.write(reinterpret_cast<const char*>(png.data()), static_cast<std::streamsize>(png.size()));
-    if (!out) {
-      std::error_code ec;
-      fs::remove(part, ec);
-      throw Error(ErrorCode::kOutput, "cannot write '" + path.string() + "' (disk full or not writable?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(part, path, ec);
-  if (ec) throw Error(ErrorCode::kOutput, "cannot rename '" + part.string() + "': " + ec.message());
 }
 
 int run_frames(const FramesOptions& o, const GlobalOptions& global) {

@@ -1,0 +1,14 @@
+# reenact_behavior: the behavior model of the paper (cVAE with LSTM encoder/decoder, posture model,
+# information budget, normalizing flow), its training, transfer and sampling on PoseSequences, and
+# the paper's evaluation. Each unit adds its files with its own target_sources line.
+add_library(reenact_behavior)
+target_include_directories(reenact_behavior PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(reenact_behavior
+  PUBLIC reenact_io ${TORCH_LIBRARIES}
+  PRIVATE spdlog::spdlog fmt::fmt yaml-cpp)
+# Options, networks, flow, model file, training (behavior/behavior_options.h, behavior_net.h, flow.h, behavior_model.h, trainer.h).
+target_sources(reenact_behavior PRIVATE behavior_options.cpp behavior_net.cpp flow.cpp behavior_model.cpp
+  trainer.cpp flow_trainer.cpp detail/training_state.cpp)
+target_compile_definitions(reenact_behavior PRIVATE REENACT_DEFAULT_BEHAVIOR_MODEL="${CMAKE_SOURCE_DIR}/models/behavior/cmu.pt")
+# Transfer, sampling, encoding on PoseSequences (behavior/reenactment.h).
+target_sources(reenact_behavior PRIVATE reenactment.cpp)

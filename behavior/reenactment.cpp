@@ -1,0 +1,173 @@
+#include "behavior/reenactment.h"
+
+#include <spdlog/spdlog.h>
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "io/error.h"
+#include "io/motion.h"
+
+namespace reenact::behavior {
+namespace {
+
+constexpr int kJoints = 17;
+
+// Frames [t0, t0 + count) of `seq` in the canonical frame of t0, flattened: [count * 51] metres.
+std::vector<float> canonical_window(const PoseSequence& seq, int64_t t0, int64_t count, const CanonicalTransform& c) {
+  std::vector<float> out(count * kJoints * 3);
+  for (int64_t t = 0; t < count; ++t)
+    for (int j = 0; j < kJoints; ++j) {
+      const Eigen::Vector3f p = c.apply(seq.at(t0 + t, j));
+      for (int k = 0; k < 3; ++k) out[(t * kJoints + j) * 3 + k] = p[k];
+    }
+  return out;
+}
+
+torch::Tensor as_tensor(std::vector<float> v, std::vector<int64_t> shape) {
+  return torch::from_blob(v.data(), shape, torch::kFloat32).clone();
+}
+
+void check_frame(const PoseSequence& seq, int64_t frame, const std::string& what) {
+  if (frame < 0 || frame >= seq.frames)
+    throw Error(ErrorCode::kInput, what + " '" + seq.source + "': frame " + std::to_string(frame) + " is out of range (it has " +
+                                       std::to_string(seq.frames) + " frames)");
+  if (!seq.is_valid(frame))
+    throw Error(ErrorCode::kInput, what + " '" + seq.source + "': frame " + std::to_string(frame) +
+                                       " has no pose; pick a frame where the person is visible");
+}
+
+// Linear interpolation over invalid frames; ends take the nearest valid frame.
+PoseSequence fill_gaps(const PoseSequence& seq, const std::string& what) {
+  PoseSequence out = seq;
+  std::vector<int64_t> valid;
+  for (int64_t t = 0; t < seq.frames; ++t)
+    if (seq.is_valid(t)) valid.push_back(t);
+  if (valid.empty()) throw Error(ErrorCode::kNoPerson, what + " '" + seq.source + "' has no frame with a pose");
+  if (static_cast<int64_t>(valid.size()) == seq.frames) return out;
+  size_t next = 0;
+  for (int64_t t = 0; t < seq.frames; ++t) {
+    while (next < valid.size() && valid[next] < t) ++next;
+    if (seq.is_valid(t)) continue;
+    const int64_t a = next > 0 ? valid[next - 1] : valid[next];
+    const int64_t b = next < valid.size() ? valid[next] : valid.back();
+    const float w = b == a ? 0.0f : static_cast<float>(t - a) / static_cast<float>(b - a);
+    for (int j = 0; j < kJoints; ++j) out.set(t, j, (1 - w) * seq.at(a, j) + w * seq.at(b, j));
+  }
+  spdlog::info("{} '{}': {} frames without a pose interpolated", what, seq.source, seq.frames - valid.size());
+  out.valid.clear();
+  return out;
+}
+
+}  // namespace
+
+PoseSequence prepare_sequence(const BehaviorModel& model, const PoseSequence& seq, const std::string& what) {
+  if (seq.joints() != kJoints || model.pose_dim() != kJoints * 3)
+    throw Error(ErrorCode::kInput, what + " '" + seq.source + "' has " + std::to_string(seq.joints()) +
+                                       " joints; the behavior model needs H36M-17 poses (convert mocap with "
+                                       "'reenact motion convert', videos with 'reenact pose')");
+  seq.validate(what + " '" + seq.source + "'");
+  PoseSequence filled = fill_gaps(seq, what);
+  if (std::fabs(filled.fps - model.fps) > 1e-6) filled = resample(filled, model.fps);
+  return filled;
+}
+
+std::vector<BehaviorCode> encode(BehaviorModel& model, const PoseSequence& prepared, int64_t stride) {
+  const int L = model.seq_len();
+  if (stride <= 0) stride = L;
+  if (prepared.frames < L)
+    throw Error(ErrorCode::kInput, "'" + prepared.source + "' has " + std::to_string(prepared.frames) + " frames at " +
+                                       std::to_string(model.fps) + " Hz; a behavior window needs " + std::to_string(L));
+  const BodyMeasures measures = measure_body(prepared);
+  std::vector<BehaviorCode> codes;
+  std::vector<float> windows;
+  for (int64_t s = 0; s + L <= prepared.frames; s += stride) {
+    const CanonicalTransform c = canonical_transform(prepared, s, model.canonical, measures);
+    const std::vector<float> w = canonical_window(prepared, s, L, c);
+    windows.insert(windows.end(), w.begin(), w.end());
+    codes.push_back({s, {}, {}});
+  }
+  torch::NoGradGuard no_grad;
+  const int64_t n = static_cast<int64_t>(codes.size());
+  auto [mu, logstd] = model.net->encode(model.normalize(as_tensor(windows, {n, L, kJoints * 3})));
+  mu = mu.contiguous(), logstd = logstd.contiguous();
+  const int D = model.latent_dim();
+  for (int64_t i = 0; i < n; ++i) {
+    codes[i].mu.assign(mu.data_ptr<float>() + i * D, mu.data_ptr<float>() + (i + 1) * D);
+    codes[i].logstd.assign(logstd.data_ptr<float>() + i * D, logstd.data_ptr<float>() + (i + 1) * D);
+  }
+  return codes;
+}
+
+PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<float>>& codes, const PoseSequence& target,
+                          int64_t target_frame) {
+  check_frame(target, target_frame, "target");
+  const PoseSequence body = fill_gaps(target, "target");
+  const BodyMeasures measures = model.canonical.mode == CanonicalOptions::Mode::kAbsolute ? BodyMeasures{}
+                                                                                            : measure_body(body);
+  const int L = model.seq_len();
+  PoseSequence out(Skeleton::h36m17(), model.fps, 1 + L * static_cast<int64_t>(codes.size()));
+  for (int j = 0; j < kJoints; ++j) out.set(0, j, body.at(target_frame, j));
+  torch::NoGradGuard no_grad;
+  for (size_t k = 0; k < codes.size(); ++k) {
+    if (static_cast<int>(codes[k].size()) != model.latent_dim())
+      throw Error(ErrorCode::kInput, "behavior code " + std::to_string(k) + " has " + std::to_string(codes[k].size()) +
+                                         " dimensions; the model's latent has " + std::to_string(model.latent_dim()));
+    const int64_t last = static_cast<int64_t>(k) * L;
+    const CanonicalTransform c = canonical_transform(out, last, model.canonical, measures);
+    const torch::Tensor start = model.normalize(as_tensor(canonical_window(out, last, 1, c), {1, kJoints * 3}));
+    const torch::Tensor z = as_tensor(codes[k], {1, model.latent_dim()});
+    const torch::Tensor poses = model.denormalize(model.net->decode(z, start, L)).contiguous();  // [1, L, 51]
+    const float* p = poses.data_ptr<float>();
+    const CanonicalTransform back = c.inverse();
+    for (int t = 0; t < L; ++t)
+      for (int j = 0; j < kJoints; ++j) {
+        const float* q = p + (t * kJoints + j) * 3;
+        out.set(last + 1 + t, j, back.apply({q[0], q[1], q[2]}));
+      }
+  }
+  out.subject = target.subject;
+  return out;
+}
+
+PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const PoseSequence& target, int64_t target_frame) {
+  const PoseSequence src = prepare_sequence(model, source, "source");
+  const std::vector<BehaviorCode> codes = encode(model, src, model.seq_len());
+  const int64_t used = static_cast<int64_t>(codes.size()) * model.seq_len();
+  if (used < src.frames)
+    spdlog::info("source '{}': the last {} of {} frames (less than one {}-frame window) are not transferred", source.source,
+                 src.frames - used, src.frames, model.seq_len());
+  std::vector<std::vector<float>> z;
+  for (const BehaviorCode& c : codes) z.push_back(c.mu);  // the posterior mean: the behavior itself (paper §4.2)
+  PoseSequence out = decode_chain(model, z, target, target_frame);
+  out.source = "transfer: behavior of '" + source.source + "' from '" + target.source + "' frame " + std::to_string(target_frame);
+  out.format = "reenact behavior transfer";
+  out.action = source.action;
+  return out;
+}
+
+std::vector<PoseSequence> sample(BehaviorModel& model, const PoseSequence& target, int64_t target_frame, int count,
+                                 SampleFrom from, uint64_t seed, int windows) {
+  if (count < 1 || windows < 1) throw Error(ErrorCode::kUsage, "sample: count and windows must be >= 1");
+  if (from == SampleFrom::kFlow && !model.has_flow())
+    throw Error(ErrorCode::kModel, "the behavior model has no flow; train one with 'reenact train flow' or sample the prior");
+  torch::NoGradGuard no_grad;
+  torch::Generator gen = at::detail::createCPUGenerator(seed);
+  std::vector<PoseSequence> out;
+  for (int i = 0; i < count; ++i) {
+    torch::Tensor z = torch::randn({windows, model.latent_dim()}, gen);
+    if (from == SampleFrom::kFlow) z = model.flow->inverse(z);
+    z = z.contiguous();
+    std::vector<std::vector<float>> codes;
+    for (int w = 0; w < windows; ++w)
+      codes.emplace_back(z.data_ptr<float>() + w * model.latent_dim(), z.data_ptr<float>() + (w + 1) * model.latent_dim());
+    PoseSequence s = decode_chain(model, codes, target, target_frame);
+    s.source = std::string("sample ") + std::to_string(i) + (from == SampleFrom::kFlow ? " (flow)" : " (prior)") +
+               " from '" + target.source + "' frame " + std::to_string(target_frame);
+    s.format = "reenact behavior sample";
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+}  // namespace reenact::behavior
