@@ -12,3 +12,6 @@ target_sources(reenact_behavior PRIVATE behavior_options.cpp behavior_net.cpp fl
 target_compile_definitions(reenact_behavior PRIVATE REENACT_DEFAULT_BEHAVIOR_MODEL="${CMAKE_SOURCE_DIR}/models/behavior/cmu.pt")
 # Transfer, sampling, encoding on PoseSequences (behavior/reenactment.h).
 target_sources(reenact_behavior PRIVATE reenactment.cpp)
+# The paper's evaluation, Tables 1-4 (behavior/evaluation.h; auxiliary networks in detail/eval_nets.h).
+target_sources(reenact_behavior PRIVATE evaluation.cpp evaluation_report.cpp detail/eval_nets.cpp)
+target_link_libraries(reenact_behavior PRIVATE nlohmann_json::nlohmann_json)

@@ -10,3 +10,8 @@ target_compile_definitions(motion_parse_bench PRIVATE REENACT_DEFAULT_TEST_DATA=
 add_executable(pose_model_bench pose_model_bench.cpp)
 target_link_libraries(pose_model_bench PRIVATE reenact_pose nlohmann_json::nlohmann_json)
 target_compile_definitions(pose_model_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(behavior_bench behavior_bench.cpp)
+target_link_libraries(behavior_bench PRIVATE reenact_behavior nlohmann_json::nlohmann_json spdlog::spdlog)
+target_compile_definitions(behavior_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  REENACT_DEFAULT_TEST_DATA="${REENACT_DEFAULT_TEST_DATA}")

@@ -15,6 +15,7 @@ add_library(reenact_pipeline
   dataset_input.cpp
   cli/train.cpp
   cli/behavior.cpp
+  cli/eval.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pipeline

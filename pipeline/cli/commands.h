@@ -27,6 +27,7 @@ void add_motion(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_dataset(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_pose(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run);
+void add_eval(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_train(CLI::App& app, const GlobalOptions& global, Run& run);
 
 }  // namespace reenact::pipeline
