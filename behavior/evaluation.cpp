@@ -185,11 +185,13 @@ EvaluationReport evaluate_behavior(BehaviorModel& m, const MotionDataset& data, 
 
   step("samples (ASD, FSD, APD)", 5);
   diversity(m, test, o, r);
-  r.flow_loglik_per_dim = kNaN;
-  if (m.has_flow()) {
+  r.flow_loglik_per_dim = r.prior_loglik_per_dim = kNaN;
+  if (m.options.objective.variational()) {
     torch::NoGradGuard no_grad;
     const torch::Tensor z = cte.mu + torch::exp(cte.logstd) * torch::randn_like(cte.mu);
-    r.flow_loglik_per_dim = m.flow->log_prob(z).mean().item<double>() / m.latent_dim();
+    const int D = m.latent_dim();
+    r.prior_loglik_per_dim = (-0.5 * (z * z).sum(1) - 0.5 * D * std::log(2 * M_PI)).mean().item<double>() / D;
+    if (m.has_flow()) r.flow_loglik_per_dim = m.flow->log_prob(z).mean().item<double>() / D;
   }
   step("done", 6);
   return r;

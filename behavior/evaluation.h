@@ -60,7 +60,8 @@ struct EvaluationReport {
   std::string sampler;             // "flow" or "prior" (no flow in the model)
   // Table 3, mean "real" probability; NaN where not applicable (no flow).
   double realism_self = 0, realism_transfer = 0, realism_prior = 0, realism_flow = 0;
-  double flow_loglik_per_dim = 0;  // held-out log p(z) / D; NaN without a flow
+  double flow_loglik_per_dim = 0;  // held-out posterior samples: log p_flow(z) / D; NaN without a flow
+  double prior_loglik_per_dim = 0; // the same samples under N(0, I): the gap the flow closes
 };
 
 using EvaluationProgress = std::function<void(const std::string& stage, int done, int total)>;

@@ -33,7 +33,8 @@ std::string to_markdown(const EvaluationReport& r) {
     << "| self-reconstruction | transfer | prior samples | flow samples |\n|---|---|---|---|\n| " << num(r.realism_self)
     << " | " << num(r.realism_transfer) << " | " << num(r.realism_prior) << " | " << num(r.realism_flow) << " |\n\n";
   s << "Table 4 (APD of 50 " << r.sampler << " samples, metres): " << num(r.apd50) << "\n\n";
-  s << "Flow: held-out log p(z) per dimension " << num(r.flow_loglik_per_dim) << " nats\n";
+  s << "Held-out posterior samples, log-likelihood per dimension (nats): flow " << num(r.flow_loglik_per_dim)
+    << ", standard-normal prior " << num(r.prior_loglik_per_dim) << "\n";
   return s.str();
 }
 
@@ -60,6 +61,7 @@ std::string to_json(const EvaluationReport& r) {
   j["realism"] = {{"self", value(r.realism_self)}, {"transfer", value(r.realism_transfer)},
                   {"prior", value(r.realism_prior)}, {"flow", value(r.realism_flow)}};
   j["flow_loglik_per_dim"] = value(r.flow_loglik_per_dim);
+  j["prior_loglik_per_dim"] = value(r.prior_loglik_per_dim);
   return j.dump(2);
 }
 

@@ -61,6 +61,21 @@ PoseSequence fill_gaps(const PoseSequence& seq, const std::string& what) {
 
 }  // namespace
 
+void keep_bone_lengths(PoseSequence& seq, int64_t first, int64_t count, const std::vector<float>& lengths) {
+  const Skeleton& sk = seq.skeleton;
+  for (int64_t t = first; t < first + count && t < seq.frames; ++t) {
+    std::vector<Eigen::Vector3f> raw(kJoints);
+    for (int j = 0; j < kJoints; ++j) raw[j] = seq.at(t, j);
+    for (int j = 0; j < kJoints; ++j) {  // parents come first (parents[j] < j)
+      const int p = sk.parent(j);
+      if (p < 0) continue;
+      const Eigen::Vector3f d = raw[j] - raw[p];
+      const float n = d.norm();
+      if (n > 1e-6f) seq.set(t, j, seq.at(t, p) + d * (lengths[j] / n));
+    }
+  }
+}
+
 PoseSequence prepare_sequence(const BehaviorModel& model, const PoseSequence& seq, const std::string& what) {
   if (seq.joints() != kJoints || model.pose_dim() != kJoints * 3)
     throw Error(ErrorCode::kInput, what + " '" + seq.source + "' has " + std::to_string(seq.joints()) +
@@ -100,7 +115,7 @@ std::vector<BehaviorCode> encode(BehaviorModel& model, const PoseSequence& prepa
 }
 
 PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<float>>& codes, const PoseSequence& target,
-                          int64_t target_frame) {
+                          int64_t target_frame, bool rigid) {
   check_frame(target, target_frame, "target");
   const PoseSequence body = fill_gaps(target, "target");
   const BodyMeasures measures = model.canonical.mode == CanonicalOptions::Mode::kAbsolute ? BodyMeasures{}
@@ -108,6 +123,8 @@ PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<fl
   const int L = model.seq_len();
   PoseSequence out(Skeleton::h36m17(), model.fps, 1 + L * static_cast<int64_t>(codes.size()));
   for (int j = 0; j < kJoints; ++j) out.set(0, j, body.at(target_frame, j));
+  std::vector<float> lengths(kJoints, 0.0f);  // the target's bones at its start posture
+  for (int j = 1; j < kJoints; ++j) lengths[j] = (out.at(0, j) - out.at(0, out.skeleton.parent(j))).norm();
   torch::NoGradGuard no_grad;
   for (size_t k = 0; k < codes.size(); ++k) {
     if (static_cast<int>(codes[k].size()) != model.latent_dim())
@@ -125,12 +142,14 @@ PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<fl
         const float* q = p + (t * kJoints + j) * 3;
         out.set(last + 1 + t, j, back.apply({q[0], q[1], q[2]}));
       }
+    if (rigid) keep_bone_lengths(out, last + 1, L, lengths);  // before the next window starts from it
   }
   out.subject = target.subject;
   return out;
 }
 
-PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const PoseSequence& target, int64_t target_frame) {
+PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const PoseSequence& target, int64_t target_frame,
+                      bool rigid) {
   const PoseSequence src = prepare_sequence(model, source, "source");
   const std::vector<BehaviorCode> codes = encode(model, src, model.seq_len());
   const int64_t used = static_cast<int64_t>(codes.size()) * model.seq_len();
@@ -139,7 +158,7 @@ PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const Po
                  src.frames - used, src.frames, model.seq_len());
   std::vector<std::vector<float>> z;
   for (const BehaviorCode& c : codes) z.push_back(c.mu);  // the posterior mean: the behavior itself (paper §4.2)
-  PoseSequence out = decode_chain(model, z, target, target_frame);
+  PoseSequence out = decode_chain(model, z, target, target_frame, rigid);
   out.source = "transfer: behavior of '" + source.source + "' from '" + target.source + "' frame " + std::to_string(target_frame);
   out.format = "reenact behavior transfer";
   out.action = source.action;
@@ -147,7 +166,7 @@ PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const Po
 }
 
 std::vector<PoseSequence> sample(BehaviorModel& model, const PoseSequence& target, int64_t target_frame, int count,
-                                 SampleFrom from, uint64_t seed, int windows) {
+                                 SampleFrom from, uint64_t seed, int windows, bool rigid) {
   if (count < 1 || windows < 1) throw Error(ErrorCode::kUsage, "sample: count and windows must be >= 1");
   if (from == SampleFrom::kFlow && !model.has_flow())
     throw Error(ErrorCode::kModel, "the behavior model has no flow; train one with 'reenact train flow' or sample the prior");
@@ -161,7 +180,7 @@ std::vector<PoseSequence> sample(BehaviorModel& model, const PoseSequence& targe
     std::vector<std::vector<float>> codes;
     for (int w = 0; w < windows; ++w)
       codes.emplace_back(z.data_ptr<float>() + w * model.latent_dim(), z.data_ptr<float>() + (w + 1) * model.latent_dim());
-    PoseSequence s = decode_chain(model, codes, target, target_frame);
+    PoseSequence s = decode_chain(model, codes, target, target_frame, rigid);
     s.source = std::string("sample ") + std::to_string(i) + (from == SampleFrom::kFlow ? " (flow)" : " (prior)") +
                " from '" + target.source + "' frame " + std::to_string(target_frame);
     s.format = "reenact behavior sample";

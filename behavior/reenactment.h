@@ -12,6 +12,11 @@
 // produced (the target posture for k = 0), re-canonicalised, so the pieces join without a jump.
 // The output has 1 + seq_len·K frames for K = floor(source frames / seq_len) windows; a remainder
 // shorter than one window is dropped (logged). Sampling chains the same way with fresh codes.
+// Bones: the model predicts every joint's position freely, and over 50 autoregressive steps short
+// bones (pelvis-hip, neck-head) drift in length (measured on the shipped model: up to ±50 %).
+// With `rigid` (the default) each output frame is rebuilt from the pelvis outwards along the
+// predicted bone directions with the target's bone lengths at its start posture; rigid = false
+// returns the raw model output (what the evaluation scores).
 // Inputs at another frame rate are resampled to the model's; invalid frames are filled by linear
 // interpolation between the nearest valid ones. Error(kInput) for a non-H36M-17 sequence, a source
 // shorter than one window, or a target frame out of range or without a pose.
@@ -42,16 +47,21 @@ std::vector<BehaviorCode> encode(BehaviorModel& model, const PoseSequence& seq, 
 
 // The behavior of `source` performed from the posture of `target` at `target_frame` (frame index
 // in the target's own frame rate).
-PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const PoseSequence& target, int64_t target_frame);
+PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const PoseSequence& target, int64_t target_frame,
+                      bool rigid = true);
 
 enum class SampleFrom { kPrior, kFlow };  // z ~ N(0, I), or z = T⁻¹(u), u ~ N(0, I) (needs a flow)
 
 // `count` new behaviors from the posture of `target` at `target_frame`, each `windows` windows long.
 std::vector<PoseSequence> sample(BehaviorModel& model, const PoseSequence& target, int64_t target_frame, int count,
-                                 SampleFrom from, uint64_t seed, int windows = 1);
+                                 SampleFrom from, uint64_t seed, int windows = 1, bool rigid = true);
 
 // Decodes codes z (each [latent_dim]) one after another from the target posture (chaining as above).
 PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<float>>& codes, const PoseSequence& target,
-                          int64_t target_frame);
+                          int64_t target_frame, bool rigid = true);
+
+// Frames [first, first + count): each joint moved along its parent->joint direction so that the
+// bone to its parent has lengths[joint] (the root stays). Parents must precede children.
+void keep_bone_lengths(PoseSequence& seq, int64_t first, int64_t count, const std::vector<float>& lengths);
 
 }  // namespace reenact::behavior

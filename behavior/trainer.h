@@ -46,7 +46,7 @@ std::string csv_row(const EpochRecord& r, bool flow);
 
 struct TrainerSettings {
   std::string checkpoint;   // written after every epoch; "" = none
-  bool resume = false;      // continue from `checkpoint` (Error(kConfig) if its options differ)
+  bool resume = false;      // continue from `checkpoint` (Error(kConfig) if options other than the epoch count differ)
   int stop_after = 0;       // stop after this many epochs of this run (0 = train to the end)
 };
 

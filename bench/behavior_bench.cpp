@@ -71,7 +71,8 @@ BehaviorModel make_model(const std::string& config) {
   torch::manual_seed(0);
   const behavior::BehaviorOptions o = behavior::read_behavior_options((kRoot / config).string());
   const int d = o.network.pose_dim;
-  return BehaviorModel::create(o, CanonicalOptions{}, 25.0, std::vector<float>(d, 0.0f), std::vector<float>(d, 1.0f), "");
+  return BehaviorModel::create(o, CanonicalOptions{}, 25.0, std::vector<float>(d, 0.0f), std::vector<float>(d, 1.0f),
+                               "");
 }
 
 int64_t count(const std::vector<torch::Tensor>& params) {
@@ -239,9 +240,9 @@ void bench_transfer(const Settings& s) {
   for (const Row& r : rows)
     std::cout << "| " << r.config << " (" << r.latent << ") | " << r.threads << " | " << ms_cell(r.transfer) << " | "
               << ms_cell(r.net) << " | " << ms_cell(r.py) << " | " << ratio_cell(r.net, r.py) << " |\n";
-  std::cout << "\nsource: CMU 02_01 at 25 Hz, first " << source.frames << " frames (one " << 50
-            << "-frame window); target: 02_02 frame 0; untrained weights; median of " << s.infer_repeats
-            << " calls after 5 warm-up, best of " << s.rounds << " rounds\n";
+  std::cout << "\nsource: CMU 02_01 at 25 Hz, first " << source.frames << " frames (one 50-frame window); "
+            << "target: 02_02 frame 0; untrained weights; median of " << s.infer_repeats << " calls after 5 warm-up, best of "
+            << s.rounds << " rounds\n";
 }
 
 }  // namespace
@@ -267,6 +268,11 @@ int main(int argc, char** argv) {
     }
   }
   spdlog::set_level(spdlog::level::warn);  // transfer() logs the frame it leaves over
+  if (FILE* f = std::fopen("/proc/loadavg", "r")) {  // the shared cores: say how busy they were
+    char load[64] = {};
+    if (std::fgets(load, sizeof load, f)) std::cout << "load average at start: " << std::string(load, 14) << "\n\n";
+    std::fclose(f);
+  }
   at::set_num_threads(s.threads);
   if (s.train) bench_train(s);
   if (s.transfer) bench_transfer(s);

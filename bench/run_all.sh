@@ -13,3 +13,7 @@ echo "## Pose graph models: reenact (ATen) vs TF.js WASM, per call"
 # TF.js 4.22 (pinned in scripts/tfjs/package-lock.json) runs the same graphs for comparison.
 [ -d "$root/scripts/tfjs/node_modules/@tensorflow" ] || (cd "$root/scripts/tfjs" && npm ci --silent --no-audit --no-fund)
 "$build/bench/pose_model_bench" --repeats "${REPEATS:-30}"
+echo
+echo "## Behavior model: training iteration (paper.yaml) and transfer, reenact vs PyTorch"
+# /usr/bin/python3 with python3-torch runs the same model (scripts/bench/behavior_step.py).
+"$build/bench/behavior_bench" --repeats "${REPEATS:-10}"

@@ -64,7 +64,11 @@ void load_training_state(const std::string& path, TrainingState& state) {
   c10::IValue kind;
   if (!archive.try_read("checkpoint_kind", kind) || kind.toStringRef() != state.kind)
     throw Error(ErrorCode::kModel, "'" + path + "' is not a checkpoint of 'reenact train " + state.kind + "'");
-  if (to_yaml(loaded.options) != to_yaml(state.model->options))
+  // The epoch count may change (extend or shorten a run); everything else must match.
+  BehaviorOptions before = loaded.options;
+  before.training.epochs = state.model->options.training.epochs;
+  before.flow.epochs = state.model->options.flow.epochs;
+  if (to_yaml(before) != to_yaml(state.model->options))
     throw Error(ErrorCode::kConfig, "--resume: checkpoint '" + path +
                                         "' was trained with other options; use the same config or start afresh");
   torch::Tensor history;

@@ -24,6 +24,7 @@ struct BehaviorCliOptions {
   std::string from = "flow";
   uint64_t seed = 0;
   int64_t stride = 0;
+  bool raw = false;
 };
 
 struct FileFrame {
@@ -51,7 +52,7 @@ int run_transfer(const BehaviorCliOptions& o) {
   const PoseSequence source = load_pose_sequence(o.source);
   const FileFrame t = parse_file_frame(o.target);
   const PoseSequence target = load_pose_sequence(t.file);
-  const PoseSequence out = behavior::transfer(model, source, target, t.frame);
+  const PoseSequence out = behavior::transfer(model, source, target, t.frame, !o.raw);
   save_pose_sequence(out, o.out);
   spdlog::info("wrote '{}': {} frames at {} Hz, behavior of '{}' from '{}' frame {}", o.out, out.frames, out.fps, o.source,
                t.file, t.frame);
@@ -64,7 +65,7 @@ int run_sample(const BehaviorCliOptions& o) {
   const FileFrame t = parse_file_frame(o.target);
   const PoseSequence target = load_pose_sequence(t.file);
   const auto from = o.from == "prior" ? behavior::SampleFrom::kPrior : behavior::SampleFrom::kFlow;
-  const std::vector<PoseSequence> samples = behavior::sample(model, target, t.frame, o.count, from, o.seed, o.windows);
+  const std::vector<PoseSequence> samples = behavior::sample(model, target, t.frame, o.count, from, o.seed, o.windows, !o.raw);
   // One file: sample 0 as the PoseSequence itself, all of them stacked in `samples` [N, T, 17, 3].
   io::NpzArchive npz = to_npz(samples.front());
   std::vector<float> all;
@@ -119,6 +120,7 @@ void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run) {
       ->required();
   t->add_option("-o,--out", o->out, "Output pose sequence (.npz)")->required();
   t->add_option("--render", o->render, "Also render the result as a skeleton video (.mp4)");
+  t->add_flag("--raw", o->raw, "Keep the model's raw joint positions (default: the target's bone lengths are kept)");
   t->footer("Example:\n  reenact behavior transfer --source dance.npz --target me.npz:30 -o me_dancing.npz --render me.mp4");
   t->callback([o, &run] { run = [o] { return run_transfer(*o); }; });
 
@@ -133,6 +135,7 @@ void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run) {
   s->add_option("--seed", o->seed, "Random seed")->capture_default_str();
   s->add_option("-o,--out", o->out, "Output .npz: sample 0 as a pose sequence, all in 'samples' [N, T, 17, 3]")->required();
   s->add_option("--render", o->render, "Also render sample 0 as a skeleton video (.mp4)");
+  s->add_flag("--raw", o->raw, "Keep the model's raw joint positions (default: the target's bone lengths are kept)");
   s->footer("Example:\n  reenact behavior sample --target me.npz -n 10 -o samples.npz");
   s->callback([o, &run] { run = [o] { return run_sample(*o); }; });
 

@@ -206,7 +206,7 @@ TEST(BehaviorModelFile, ErrorsNameTheFile) {
 
 TEST(BehaviorOptions, ConfigsLoadAndBadValuesAreConfigErrors) {
   const std::string root = REENACT_SOURCE_DIR;
-  for (const char* c : {"paper", "cpu", "eval/full", "eval/no_posture", "eval/cvae", "eval/cae"}) {
+  for (const char* c : {"paper", "cpu", "eval/full", "eval/no_posture", "eval/cvae", "eval/cae", "eval/full_gamma_c_0.1"}) {
     const BehaviorOptions o = read_behavior_options(root + "/configs/behavior/" + c + ".yaml");
     EXPECT_EQ(to_yaml(parse_behavior_options(to_yaml(o), "round trip")), to_yaml(o)) << c;
   }

@@ -136,5 +136,22 @@ TEST_F(BehaviorTraining, TransferChainsWindowsFromTheTargetPosture) {
   EXPECT_THROW(transfer(m, short_source, target, 0), Error);
 }
 
+TEST(KeepBoneLengths, SetsLengthsAlongTheOutputDirections) {
+  PoseSequence s(Skeleton::h36m17(), 25.0, 2);
+  for (int j = 0; j < 17; ++j) s.set(1, j, Eigen::Vector3f(0.1f * j, 1.0f + 0.05f * j, 0.02f * j * j));
+  const PoseSequence before = s;
+  std::vector<float> lengths(17);
+  for (int j = 1; j < 17; ++j) lengths[j] = 0.1f + 0.01f * j;
+  keep_bone_lengths(s, 1, 1, lengths);
+  EXPECT_EQ(s.at(1, 0), before.at(1, 0));  // the root stays
+  for (int j = 1; j < 17; ++j) {
+    const int p = s.skeleton.parent(j);
+    const Eigen::Vector3f d = s.at(1, j) - s.at(1, p), d0 = before.at(1, j) - before.at(1, p);
+    EXPECT_NEAR(d.norm(), lengths[j], 1e-6);
+    EXPECT_NEAR(d.normalized().dot(d0.normalized()), 1.0, 1e-6);  // direction kept
+  }
+  EXPECT_EQ(s.at(0, 5), before.at(0, 5));  // frames outside the range untouched
+}
+
 }  // namespace
 }  // namespace reenact::behavior
