@@ -1,8 +1,8 @@
 # CPU default of the behavior model: the paper's architecture and objective (configs/behavior/paper.yaml)
 # at sizes that train on a 2-core machine in minutes, for datasets of a few thousand windows.
 # Differences from the paper, and why:
-#   latent_dim 256 (paper 1024): the LSTMs cost ~latent² per step; 1024 takes ~0.7 s per iteration
-#     here (bench/behavior_bench), 256 about 1/10 of it. I_KL stays 100 nats, as in the paper.
+#   latent_dim 256 (paper 1024): the LSTMs cost ~latent² per step; 1024 takes 1.2 s per training
+#     iteration here (bench/behavior_bench), 256 about 1/10 of it. I_KL stays 100 nats, as in the paper.
 #   posture model 256 -> 256 -> 128 (paper 1024 -> 512 -> 256): scaled with the latent.
 #   lr 1e-3 with decays at 60/80 % of training (paper 1e-4, 50 epochs of Human3.6M's ~30x more
 #     iterations): our datasets give ~10-40 iterations per epoch.

@@ -14,7 +14,7 @@ def num(v, digits=2):
 def main(args):
     runs = []
     for a in args:
-        name, _, path = a.partition("=")
+        name, _, path = a.rpartition("=")
         with open(path) as f:
             runs.append((name, json.load(f)))
     if not runs:
