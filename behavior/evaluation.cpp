@@ -44,10 +44,12 @@ struct Codes {
 };
 
 Codes encode_all(BehaviorModel& m, const torch::Tensor& x) {
-  Codes c;
-  c.mu = detail::batched(x, [&](const torch::Tensor& b) { return m.net->encode(b.narrow(1, 0, m.seq_len())).first; });
-  c.logstd = detail::batched(x, [&](const torch::Tensor& b) { return m.net->encode(b.narrow(1, 0, m.seq_len())).second; });
-  return c;
+  const torch::Tensor both = detail::batched(x, [&](const torch::Tensor& b) {  // one encoder pass for μ and log σ
+    auto [mu, logstd] = m.net->encode(b.narrow(1, 0, m.seq_len()));
+    return torch::cat({mu, logstd}, 1);
+  });
+  const int64_t d = m.latent_dim();
+  return {both.narrow(1, 0, d), both.narrow(1, d, d)};
 }
 
 // Decodes z [N, D] from start postures [N, P] -> [N, L, P].
