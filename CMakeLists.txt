@@ -33,6 +33,7 @@ set(REENACT_DEFAULT_TEST_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "R
 add_subdirectory(io)
 add_subdirectory(pose)
 add_subdirectory(behavior)
+add_subdirectory(appearance)
 add_subdirectory(pipeline)
 
 if(REENACT_BUILD_TESTS)

@@ -16,10 +16,13 @@ add_library(reenact_pipeline
   cli/train.cpp
   cli/behavior.cpp
   cli/eval.cpp
+  cli/appearance.cpp
+  cli/train_appearance.cpp
+  cli/appearance_render.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pipeline
-  PUBLIC reenact_io reenact_pose reenact_behavior
+  PUBLIC reenact_io reenact_pose reenact_behavior reenact_appearance
   PRIVATE ${TORCH_LIBRARIES} CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt ${CMAKE_DL_LIBS})
 
 add_executable(reenact main.cpp)

@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   reenact::pipeline::add_train(app, global, run);
   reenact::pipeline::add_behavior(app, global, run);
   reenact::pipeline::add_eval(app, global, run);
+  reenact::pipeline::add_appearance(app, global, run);
 
   try {
     app.parse(argc, argv);

@@ -29,5 +29,7 @@ void add_pose(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_eval(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_train(CLI::App& app, const GlobalOptions& global, Run& run);
+void add_train_appearance(CLI::App& train, const GlobalOptions& global, Run& run);  // under `train`
+void add_appearance(CLI::App& app, const GlobalOptions& global, Run& run);
 
 }  // namespace reenact::pipeline

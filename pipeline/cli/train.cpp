@@ -156,7 +156,7 @@ int run_train_flow(TrainCliOptions o, const GlobalOptions& global) {
 
 void add_train(CLI::App& app, const GlobalOptions& global, Run& run) {
   auto o = std::make_shared<TrainCliOptions>();
-  CLI::App* train = app.add_subcommand("train", "Train the behavior model and its normalizing flow");
+  CLI::App* train = app.add_subcommand("train", "Train the behavior model, its normalizing flow, or the appearance renderer");
   train->require_subcommand(1);
   CLI::App* b = train->add_subcommand("behavior", "Train the behavior cVAE (encoder, decoder, posture model) on a motion dataset");
   b->add_option("--config", o->config, "Behavior config (YAML, see configs/behavior/)")->required()->check(CLI::ExistingFile);
@@ -190,6 +190,7 @@ void add_train(CLI::App& app, const GlobalOptions& global, Run& run) {
       ->check(CLI::NonNegativeNumber);
   f->footer("Example:\n  reenact train flow --model models/behavior/cmu.pt --data configs/motion/cmu.yaml");
   f->callback([o, &global, &run] { run = [o, &global] { return run_train_flow(*o, global); }; });
+  add_train_appearance(*train, global, run);
 }
 
 }  // namespace reenact::pipeline

@@ -5,6 +5,7 @@
 //   std::vector<at::Tensor> out = pose::detail::run(model, {image_nhwc});
 #pragma once
 
+#include <string>
 #include <vector>
 
 #include <ATen/core/Tensor.h>
@@ -14,5 +15,9 @@
 namespace reenact::pose::detail {
 
 std::vector<at::Tensor> run(const GraphModel& model, const std::vector<at::Tensor>& inputs);
+
+// Intermediate activations (NCHW) of named nodes, differentiable with respect to the input
+// ([N, H, W, C] float32): for feature losses (appearance/perceptual_loss.h). See GraphPlan::features.
+std::vector<at::Tensor> features(const GraphModel& model, const at::Tensor& input, const std::vector<std::string>& nodes);
 
 }  // namespace reenact::pose::detail

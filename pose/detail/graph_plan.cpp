@@ -61,8 +61,58 @@ std::vector<at::Tensor> GraphPlan::run(const std::vector<at::Tensor>& in) const 
   return result;
 }
 
+std::vector<at::Tensor> GraphPlan::features(const at::Tensor& input, const std::vector<std::string>& nodes) const {
+  if (input_slots.size() != 1 || input_slots[0] < 0)
+    throw Error(ErrorCode::kModel, "'" + path + "': features() needs a graph with one input");
+  if (!input.defined() || input.scalar_type() != at::kFloat || input.dim() != 4)
+    throw Error(ErrorCode::kInput, "'" + path + "': features() takes a [N, H, W, C] float32 tensor");
+  // A step's name joins the nodes fused into it with '+'; the step's first output is the last one's.
+  std::vector<int> step_of(nodes.size(), -1);
+  for (size_t i = 0; i < steps.size(); ++i) {
+    const std::string& name = steps[i].name;
+    for (size_t k = 0; k < nodes.size(); ++k) {
+      const std::string& n = nodes[k];
+      for (size_t at = name.find(n); at != std::string::npos; at = name.find(n, at + 1)) {
+        const bool starts = at == 0 || name[at - 1] == '+';
+        const bool ends = at + n.size() == name.size() || name[at + n.size()] == '+';
+        if (starts && ends) step_of[k] = static_cast<int>(i);
+      }
+    }
+  }
+  int last = -1;
+  for (size_t k = 0; k < nodes.size(); ++k) {
+    if (step_of[k] < 0) throw Error(ErrorCode::kModel, "'" + path + "' has no node '" + nodes[k] + "'");
+    last = std::max(last, step_of[k]);
+  }
+  std::vector<Value> slots = initial;
+  slots[input_slots[0]] = from_tf(input.contiguous());
+  std::vector<at::Tensor> result(nodes.size());
+  std::vector<const Value*> args;
+  for (int i = 0; i <= last; ++i) {
+    const Step& step = steps[i];
+    args.clear();
+    for (int s : step.inputs) args.push_back(&slots[s]);
+    std::vector<Value> out;
+    try {
+      out = step.op->run(args);
+    } catch (const c10::Error& e) {
+      throw Error(ErrorCode::kModel, "'" + path + "': node '" + step.name + "' (" + step.op_name +
+                                         ") failed: " + e.what_without_backtrace());
+    }
+    for (size_t k = 0; k < nodes.size(); ++k)
+      if (step_of[k] == i) result[k] = nchw_view(out.at(0));
+    for (size_t k = 0; k < step.outputs.size(); ++k) slots[step.outputs[k]] = std::move(out.at(k));
+    for (int s : step.release) slots[s] = Value{};
+  }
+  return result;
+}
+
 std::vector<at::Tensor> run(const GraphModel& model, const std::vector<at::Tensor>& inputs) {
   return model.plan().run(inputs);
+}
+
+std::vector<at::Tensor> features(const GraphModel& model, const at::Tensor& input, const std::vector<std::string>& nodes) {
+  return model.plan().features(input, nodes);
 }
 
 }  // namespace reenact::pose::detail

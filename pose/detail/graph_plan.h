@@ -32,6 +32,13 @@ class GraphPlan {
 
   // inputs: NHWC, float32 (int32 for int placeholders), shapes as the signature declares.
   std::vector<at::Tensor> run(const std::vector<at::Tensor>& inputs) const;
+
+  // Intermediate activations of a one-input graph, as NCHW tensors in the order of `nodes`, with
+  // autograd recording (gradients flow back to `input`; the weights are constants). Runs the steps
+  // only up to the last node asked for, and does not check the input's spatial size (the early
+  // layers are fully convolutional). Error(kModel) naming a node the graph does not have.
+  // input: [N, H, W, C] float32.
+  std::vector<at::Tensor> features(const at::Tensor& input, const std::vector<std::string>& nodes) const;
 };
 
 std::unique_ptr<GraphPlan> load_graph_plan(const std::string& model_json);

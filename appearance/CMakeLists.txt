@@ -1,0 +1,12 @@
+# reenact_appearance: the shape/appearance renderer (variational U-Net on stickmen), its person
+# datasets from video, training, rendering and evaluation. Links io and pose only.
+add_library(reenact_appearance)
+target_include_directories(reenact_appearance PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(reenact_appearance
+  PUBLIC reenact_io reenact_pose ${TORCH_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen
+  PRIVATE spdlog::spdlog fmt::fmt yaml-cpp)
+# Options, stickman, crops, person datasets (appearance_options.h, stickman.h, person_crop.h, person_dataset.h).
+target_sources(reenact_appearance PRIVATE appearance_options.cpp stickman.cpp person_crop.cpp person_dataset.cpp)
+# Networks, perceptual loss, model file, training (vunet.h, perceptual_loss.h, appearance_model.h, trainer.h).
+target_sources(reenact_appearance PRIVATE vunet.cpp perceptual_loss.cpp appearance_model.cpp trainer.cpp detail/batch.cpp renderer.cpp)
+target_compile_definitions(reenact_appearance PRIVATE REENACT_DEFAULT_APPEARANCE_MODEL="${CMAKE_SOURCE_DIR}/models/appearance/default.pt")

@@ -1,0 +1,82 @@
+#include "appearance/detail/batch.h"
+
+#include <cmath>
+
+#include <opencv2/core.hpp>
+
+#include "appearance/appearance_model.h"
+#include "appearance/stickman.h"
+#include "io/error.h"
+
+namespace reenact::appearance::detail {
+
+PairSampler::PairSampler(const PersonDataset& data, double min_apart_s) : data_(data) {
+  train_ = data.indices(false);
+  for (int t : train_) {
+    std::vector<int> far, any;
+    for (int a : data.indices(false, data.frames[t].person)) {
+      if (a == t) continue;
+      any.push_back(a);
+      if (std::abs(data.frames[a].pts_s - data.frames[t].pts_s) >= min_apart_s) far.push_back(a);
+    }
+    partners_.push_back(far.empty() ? any : far);
+  }
+  for (size_t i = 0; i < train_.size(); ++i)
+    if (partners_[i].empty())
+      throw Error(ErrorCode::kInput, "person '" + data.videos[data.frames[train_[i]].person].path +
+                                         "' has a single training frame: no appearance/target pairs");
+  if (train_.empty()) throw Error(ErrorCode::kInput, "the person dataset has no training frames");
+}
+
+std::vector<std::pair<int, int>> PairSampler::draw(int batch, std::mt19937_64& rng) const {
+  std::vector<std::pair<int, int>> out;
+  for (int b = 0; b < batch; ++b) {
+    const size_t i = std::uniform_int_distribution<size_t>(0, train_.size() - 1)(rng);
+    const std::vector<int>& p = partners_[i];
+    out.emplace_back(train_[i], p[std::uniform_int_distribution<size_t>(0, p.size() - 1)(rng)]);
+  }
+  return out;
+}
+
+torch::Tensor joints_tensor(const std::vector<BodyKeypoints>& joints, int size) {
+  torch::Tensor t = torch::empty({static_cast<int64_t>(joints.size()), 34});
+  auto a = t.accessor<float, 2>();
+  for (size_t b = 0; b < joints.size(); ++b)
+    for (int j = 0; j < 17; ++j) {
+      a[b][2 * j] = joints[b].px[j].x() / size * 2 - 1;
+      a[b][2 * j + 1] = joints[b].px[j].y() / size * 2 - 1;
+    }
+  return t;
+}
+
+PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair<int, int>>& pairs,
+                          const std::vector<Augment>& augment, const StickmanOptions& stickman) {
+  const int S = data.crop_size;
+  std::vector<cv::Mat> target, mask, target_stick, appearance, appearance_stick;
+  std::vector<BodyKeypoints> target_joints, appearance_joints;
+  for (size_t b = 0; b < pairs.size(); ++b) {
+    const PersonFrame& t = data.frames[pairs[b].first];
+    const PersonFrame& a = data.frames[pairs[b].second];
+    const Augment& g = augment[b];
+    cv::Mat ti = t.image, tm = t.mask, ai = a.image;
+    BodyKeypoints tj = t.joints, aj = a.joints;
+    if (g.flip) {
+      cv::flip(ti, ti, 1), cv::flip(tm, tm, 1), cv::flip(ai, ai, 1);
+      tj = tj.mirrored(S), aj = aj.mirrored(S);
+    }
+    if (g.gain != 1 || g.offset != 0) {
+      ti.convertTo(ti, CV_8UC3, g.gain, g.offset * 255);
+      ai.convertTo(ai, CV_8UC3, g.gain, g.offset * 255);
+    }
+    target.push_back(ti), mask.push_back(tm), appearance.push_back(ai);
+    target_stick.push_back(draw_stickman(tj, S, stickman));
+    appearance_stick.push_back(draw_stickman(aj, S, stickman));
+    target_joints.push_back(tj);
+    appearance_joints.push_back(aj);
+  }
+  return {image_tensor(target), mask_tensor(mask), stickman_tensor(target_stick), joints_tensor(target_joints, S),
+          image_tensor(appearance), stickman_tensor(appearance_stick),
+          joints_tensor(appearance_joints, S)};
+}
+
+}  // namespace reenact::appearance::detail

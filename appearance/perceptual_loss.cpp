@@ -1,0 +1,78 @@
+#include "appearance/perceptual_loss.h"
+
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "io/error.h"
+#include "pose/detail/graph_model_torch.h"
+#include "pose/pose_models.h"
+
+namespace reenact::appearance {
+namespace {
+
+constexpr uint64_t kRandomSeed = 20210601;  // fixed: the random features are part of the objective
+constexpr std::array<int64_t, 4> kRandomWidths = {3, 32, 64, 128};
+
+}  // namespace
+
+PerceptualLoss::PerceptualLoss(const ObjectiveOptions& o, const std::string& models_dir)
+    : kind_(o.perceptual), layers_(o.perceptual_layers), weights_(o.perceptual_weights) {
+  if (kind_ == PerceptualNet::kBlazePose) {
+    graph_ = std::make_shared<const pose::GraphModel>(pose::load_pose_model(models_dir, o.perceptual_model));
+    // Fails now, naming the layer, rather than at the first training step.
+    torch::NoGradGuard no_grad;
+    features(torch::zeros({1, 3, 32, 32}));
+  } else if (kind_ == PerceptualNet::kRandomConv) {
+    auto gen = at::detail::createCPUGenerator(kRandomSeed);
+    torch::NoGradGuard no_grad;
+    for (size_t s = 1; s < kRandomWidths.size(); ++s) {
+      for (int k = 0; k < 2; ++k) {
+        const int64_t in = k == 0 ? kRandomWidths[s - 1] : kRandomWidths[s], out = kRandomWidths[s];
+        torch::nn::Conv2d c(torch::nn::Conv2dOptions(in, out, 3).padding(1));
+        // He initialisation from our own generator, so the stack is the same in every process.
+        c->weight.copy_(at::randn(c->weight.sizes(), gen) * std::sqrt(2.0 / (in * 9)));
+        c->bias.zero_();
+        c->weight.set_requires_grad(false);
+        c->bias.set_requires_grad(false);
+        random_.push_back(c);
+      }
+    }
+    if (weights_.empty()) weights_ = {1.0, 1.0, 1.0};
+    if (weights_.size() != 3)
+      throw Error(ErrorCode::kConfig, "objective.perceptual_weights: random_conv has 3 layers, " +
+                                          std::to_string(weights_.size()) + " weights given");
+  }
+}
+
+PerceptualLoss::~PerceptualLoss() = default;
+
+std::vector<torch::Tensor> PerceptualLoss::features(const torch::Tensor& rgb01) const {
+  if (kind_ == PerceptualNet::kBlazePose)
+    return pose::detail::features(*graph_, rgb01.permute({0, 2, 3, 1}).contiguous(), layers_);
+  std::vector<torch::Tensor> out;
+  if (kind_ == PerceptualNet::kRandomConv) {
+    // ImageNet-style centring keeps the random ReLU features from being all on or all off.
+    torch::Tensor h = (rgb01 - 0.45) / 0.25;
+    for (size_t s = 0; s < 3; ++s) {
+      if (s > 0) h = torch::avg_pool2d(h, 2);
+      h = torch::relu(random_[2 * s](h));
+      h = torch::relu(random_[2 * s + 1](h));
+      out.push_back(h);
+    }
+  }
+  return out;
+}
+
+torch::Tensor PerceptualLoss::operator()(const torch::Tensor& prediction, const torch::Tensor& truth) const {
+  if (kind_ == PerceptualNet::kNone) return torch::zeros({}, prediction.options());
+  const int64_t B = prediction.size(0);
+  // One pass over both halves; the truth's half is detached.
+  const std::vector<torch::Tensor> f = features(torch::cat({prediction, truth.detach()}, 0));
+  torch::Tensor loss = torch::zeros({}, prediction.options());
+  for (size_t l = 0; l < f.size(); ++l)
+    loss = loss + weights_[l] * (f[l].narrow(0, 0, B) - f[l].narrow(0, B, B).detach()).abs().mean();
+  return loss;
+}
+
+}  // namespace reenact::appearance

@@ -1,0 +1,329 @@
+#include "appearance/trainer.h"
+
+#include <spdlog/spdlog.h>
+#include <torch/serialize.h>
+#include <torch/torch.h>
+
+#include <chrono>
+#include <filesystem>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "appearance/detail/batch.h"
+#include "appearance/perceptual_loss.h"
+#include "io/error.h"
+
+namespace reenact::appearance {
+namespace {
+
+namespace F = torch::nn::functional;
+using Clock = std::chrono::steady_clock;
+
+struct Losses {
+  torch::Tensor total, l1, perceptual, alpha, kl, regressor;
+};
+
+// The renderer's output composited over grey, and the truth masked the same way: the person's
+// pixels are what is judged; the background is the compositor's business.
+std::pair<torch::Tensor, torch::Tensor> composites(const torch::Tensor& out, const torch::Tensor& truth,
+                                                   const torch::Tensor& mask) {
+  const torch::Tensor rgb = (out.narrow(1, 0, 3) + 1) / 2;
+  const torch::Tensor alpha = out.size(1) > 3 ? torch::sigmoid(out.narrow(1, 3, 1)) : torch::ones_like(mask);
+  return {alpha * rgb + (1 - alpha) * 0.5, mask * (truth + 1) / 2 + (1 - mask) * 0.5};
+}
+
+std::string history_csv(const std::vector<StepRecord>& h) {
+  std::ostringstream s;
+  s << csv_header() << "\n";
+  for (const StepRecord& r : h) s << csv_row(r) << "\n";
+  return s.str();
+}
+
+std::vector<StepRecord> parse_history(const std::string& csv) {
+  std::vector<StepRecord> h;
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    StepRecord r;
+    char c;
+    std::istringstream l(line);
+    l >> r.step >> c >> r.lr >> c >> r.loss >> c >> r.l1 >> c >> r.perceptual >> c >> r.alpha >> c >> r.kl >> c >>
+        r.regressor >> c >> r.gamma_kl >> c >> r.test_l1 >> c >> r.seconds;
+    if (l) h.push_back(r);
+  }
+  return h;
+}
+
+struct State {
+  AppearanceModel* model;
+  KeypointRegressor* regressor;
+  torch::optim::Adam* optimizer;
+  torch::optim::Adam* regressor_optimizer;
+  int64_t* step;
+  double* seconds;
+  std::vector<StepRecord>* history;
+};
+
+void save_checkpoint(const std::string& path, const State& s) {
+  torch::serialize::OutputArchive a, model, reg, opt, reg_opt;
+  write_appearance_model(*s.model, model);
+  (*s.regressor)->save(reg);
+  s.optimizer->save(opt);
+  s.regressor_optimizer->save(reg_opt);
+  a.write("model", model);
+  a.write("regressor", reg);
+  a.write("optimizer", opt);
+  a.write("regressor_optimizer", reg_opt);
+  a.write("step", c10::IValue(*s.step));
+  a.write("seconds", c10::IValue(*s.seconds));
+  a.write("history", c10::IValue(history_csv(*s.history)));
+  save_archive_atomically(a, path);
+}
+
+void load_checkpoint(const std::string& path, const State& s) {
+  if (!std::filesystem::is_regular_file(path))
+    throw Error(ErrorCode::kInput, "--resume: no checkpoint '" + path + "' (start without --resume)");
+  torch::serialize::InputArchive a, model, reg, opt, reg_opt;
+  try {
+    a.load_from(path);
+    if (!a.try_read("model", model) || !a.try_read("regressor", reg) || !a.try_read("optimizer", opt) ||
+        !a.try_read("regressor_optimizer", reg_opt))
+      throw Error(ErrorCode::kModel, "'" + path + "' is not an appearance training checkpoint");
+    AppearanceModel stored = read_appearance_model(model, path);
+    AppearanceOptions want = s.model->options, got = stored.options;
+    want.training.steps = got.training.steps = 0;  // the step count may change between sittings
+    if (to_yaml(want) != to_yaml(got))
+      throw Error(ErrorCode::kConfig, "'" + path + "' was made with other options; resume with the same config "
+                                      "(only training.steps may change) or start afresh");
+    stored.options.training.steps = s.model->options.training.steps;
+    *s.model = std::move(stored);
+    *s.regressor = KeypointRegressor(*s.model->net);
+    (*s.regressor)->load(reg);
+    // The optimisers must point at the loaded parameters.
+    *s.optimizer = torch::optim::Adam(s.model->net->parameters(), s.optimizer->defaults());
+    *s.regressor_optimizer = torch::optim::Adam((*s.regressor)->parameters(), s.regressor_optimizer->defaults());
+    s.optimizer->load(opt);
+    s.regressor_optimizer->load(reg_opt);
+    c10::IValue v;
+    a.read("step", v), *s.step = v.toInt();
+    a.read("seconds", v), *s.seconds = v.toDouble();
+    a.read("history", v), *s.history = parse_history(v.toStringRef());
+  } catch (const c10::Error& e) {
+    throw Error(ErrorCode::kModel, "'" + path + "': unreadable checkpoint: " + e.what_without_backtrace());
+  }
+}
+
+cv::Mat tile(const torch::Tensor& img01) {  // [3, S, S] RGB [0, 1] -> BGR
+  return to_bgr(img01 * 2 - 1);
+}
+
+// Rows: appearance | stickman | output | truth, one column per frame.
+cv::Mat preview_grid(AppearanceModel& model, const detail::PairBatch& b) {
+  torch::NoGradGuard no_grad;
+  model.net->eval();
+  const Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
+  const torch::Tensor out = model.net->decode(b.target_stickman, q.sample(false));
+  model.net->train();
+  const auto [pred, truth] = composites(out, b.target, b.target_mask);
+  std::vector<cv::Mat> rows;
+  for (int r = 0; r < 4; ++r) {
+    std::vector<cv::Mat> cols;
+    for (int64_t i = 0; i < b.target.size(0); ++i) {
+      torch::Tensor t;
+      if (r == 0) t = (b.appearance[i] + 1) / 2;
+      if (r == 1) t = b.target_stickman[i].narrow(0, 0, 3);
+      if (r == 2) t = pred[i];
+      if (r == 3) t = truth[i];
+      cols.push_back(tile(t));
+    }
+    cv::Mat row;
+    cv::hconcat(cols, row);
+    rows.push_back(row);
+  }
+  cv::Mat grid;
+  cv::vconcat(rows, grid);
+  return grid;
+}
+
+}  // namespace
+
+std::string csv_header() { return "step,lr,loss,l1,perceptual,alpha_bce,kl,regressor,gamma_kl,test_l1,seconds"; }
+
+std::string csv_row(const StepRecord& r) {
+  std::ostringstream s;
+  s.precision(8);
+  s << r.step << "," << r.lr << "," << r.loss << "," << r.l1 << "," << r.perceptual << "," << r.alpha << "," << r.kl
+    << "," << r.regressor << "," << r.gamma_kl << "," << r.test_l1 << "," << r.seconds;
+  return s.str();
+}
+
+double held_out_l1(AppearanceModel& model, const PersonDataset& data, int max_frames) {
+  torch::NoGradGuard no_grad;
+  const bool was_training = model.net->is_training();
+  model.net->eval();
+  const std::vector<int> held = data.indices(true);
+  if (held.empty()) return -1;
+  std::vector<std::pair<int, int>> pairs;
+  const int n = std::min<int>(max_frames, static_cast<int>(held.size()));
+  for (int k = 0; k < n; ++k) {
+    const int t = held[static_cast<size_t>(k) * held.size() / n];
+    const std::vector<int> train = data.indices(false, data.frames[t].person);
+    if (train.empty()) continue;
+    pairs.emplace_back(t, train[train.size() / 2]);
+  }
+  double sum = 0;
+  int64_t count = 0;
+  for (size_t i = 0; i < pairs.size(); i += 8) {
+    const std::vector<std::pair<int, int>> chunk(pairs.begin() + i, pairs.begin() + std::min(pairs.size(), i + 8));
+    const detail::PairBatch b = make_pair_batch(data, chunk, std::vector<detail::Augment>(chunk.size()), model.options.stickman);
+    const Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
+    const auto [pred, truth] = composites(model.net->decode(b.target_stickman, q.sample(false)), b.target, b.target_mask);
+    sum += (pred - truth).abs().mean().item<double>() * chunk.size();
+    count += chunk.size();
+  }
+  if (was_training) model.net->train();
+  return count ? sum / count : -1;
+}
+
+TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, const TrainerSettings& settings,
+                             const TrainerCallbacks& callbacks) {
+  require_resolution(model, data.crop_size, "the person dataset", "training");
+  const AppearanceOptions& o = model.options;
+  const TrainingOptions& t = o.training;
+  const ObjectiveOptions& obj = o.objective;
+  const bool branch = o.network.appearance_branch;
+  detail::PairSampler sampler(data);
+  const PerceptualLoss perceptual(obj, settings.models_dir);
+  model.net->train();
+  torch::manual_seed(t.seed);
+  KeypointRegressor regressor(*model.net);
+  torch::optim::Adam optimizer(model.net->parameters(), torch::optim::AdamOptions(t.lr).betas({t.beta1, t.beta2}));
+  torch::optim::Adam reg_optimizer(regressor->parameters(), torch::optim::AdamOptions(obj.regressor_lr));
+  model.steps_trained = 0;
+  int64_t step = 0;
+  double seconds_before = 0;
+  std::vector<StepRecord> history;
+  const State state{&model, &regressor, &optimizer, &reg_optimizer, &step, &seconds_before, &history};
+  if (settings.resume) {
+    load_checkpoint(settings.checkpoint, state);
+    model.net->train();
+    spdlog::info("resumed from '{}' at step {}", settings.checkpoint, step);
+  }
+  // A fixed held-out (else training) batch for the preview grids.
+  std::vector<std::pair<int, int>> preview;
+  {
+    std::vector<int> held = data.indices(true);
+    if (held.empty()) held = data.indices(false);
+    for (int k = 0; k < std::min<int>(6, static_cast<int>(held.size())); ++k) {
+      const int f = held[static_cast<size_t>(k) * held.size() / std::min<size_t>(6, held.size())];
+      const std::vector<int> train = data.indices(false, data.frames[f].person);
+      preview.emplace_back(f, train[train.size() / 2]);
+    }
+  }
+  const detail::PairBatch preview_batch =
+      make_pair_batch(data, preview, std::vector<detail::Augment>(preview.size()), o.stickman);
+
+  const auto start = Clock::now();
+  auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  StepRecord acc;
+  int acc_n = 0;
+  int64_t sitting_steps = 0;
+  bool stopped = false;
+  while (step < t.steps) {
+    if ((settings.minutes > 0 && elapsed_s() >= settings.minutes * 60) ||
+        (settings.stop_after > 0 && sitting_steps >= settings.stop_after)) {
+      stopped = true;
+      break;
+    }
+    // Everything random in this step comes from (seed, step).
+    std::mt19937_64 rng(t.seed * 1000003ULL + static_cast<uint64_t>(step));
+    torch::manual_seed(t.seed * 1000003ULL + static_cast<uint64_t>(step));
+    const auto pairs = sampler.draw(t.batch, rng);
+    std::vector<detail::Augment> aug(pairs.size());
+    for (detail::Augment& a : aug) {
+      a.flip = t.augment_flip && (rng() & 1);
+      if (t.augment_color > 0) {
+        std::uniform_real_distribution<float> u(-t.augment_color, t.augment_color);
+        a.gain = 1 + u(rng), a.offset = u(rng);
+      }
+    }
+    const detail::PairBatch b = make_pair_batch(data, pairs, aug, o.stickman);
+    const double lr = t.lr * (1 - (1 - t.lr_end_fraction) * double(step) / t.steps);
+    for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+
+    Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
+    // 2. the adversary's own steps, on the means as they are now
+    if (branch && obj.regressor_weight > 0) {
+      std::vector<torch::Tensor> means;
+      for (const torch::Tensor& m : q.mean) means.push_back(m.detach());
+      for (int k = 0; k < obj.regressor_steps; ++k) {
+        reg_optimizer.zero_grad();
+        const torch::Tensor l = F::mse_loss(regressor(means), b.appearance_joints);
+        l.backward();
+        reg_optimizer.step();
+      }
+    }
+    // 3. the renderer
+    optimizer.zero_grad();
+    const torch::Tensor out = model.net->decode(b.target_stickman, q.sample(branch));
+    const auto [pred, truth] = composites(out, b.target, b.target_mask);
+    Losses L;
+    L.l1 = (pred - truth).abs().mean();
+    L.perceptual = perceptual(pred, truth);
+    L.alpha = o.network.alpha ? F::binary_cross_entropy_with_logits(out.narrow(1, 3, 1), b.target_mask)
+                              : torch::zeros({});
+    L.kl = branch ? q.kl().mean() : torch::zeros({});
+    L.regressor = torch::zeros({});
+    if (branch && obj.regressor_weight > 0) {
+      // The adversary reads the appearance frame's code and is judged against that frame's own
+      // pose; ψ's gradients from this term are discarded (zero_grad before its own steps).
+      L.regressor = F::mse_loss(regressor(q.mean), b.appearance_joints);
+    }
+    L.total = obj.l1_weight * L.l1 + L.perceptual + obj.alpha_weight * L.alpha;
+    if (branch && step >= obj.kl_start_step) L.total = L.total + model.gamma_kl * L.kl;
+    if (branch && obj.regressor_weight > 0)
+      L.total = L.total - obj.regressor_weight * torch::clamp_max(L.regressor, obj.regressor_clamp);
+    L.total.backward();
+    optimizer.step();
+    // 4. the dual step on γ
+    const double kl = L.kl.item<double>();
+    if (branch && step >= obj.kl_start_step)
+      model.gamma_kl = std::max(0.0, model.gamma_kl + obj.dual_lr * (kl - obj.info_budget_nats));
+    ++step, ++sitting_steps;
+    model.steps_trained = step;
+
+    acc.loss += L.total.item<double>(), acc.l1 += L.l1.item<double>(), acc.perceptual += L.perceptual.item<double>();
+    acc.alpha += L.alpha.item<double>(), acc.kl += kl, acc.regressor += L.regressor.item<double>(), ++acc_n;
+    if (callbacks.progress) callbacks.progress(step, t.steps);
+    const bool last = step == t.steps;
+    if (step % settings.record_every == 0 || last) {
+      StepRecord r;
+      r.step = step, r.lr = lr, r.gamma_kl = model.gamma_kl, r.seconds = seconds_before + elapsed_s();
+      r.loss = acc.loss / acc_n, r.l1 = acc.l1 / acc_n, r.perceptual = acc.perceptual / acc_n;
+      r.alpha = acc.alpha / acc_n, r.kl = acc.kl / acc_n, r.regressor = acc.regressor / acc_n;
+      if (t.eval_every > 0 && (step % t.eval_every == 0 || last)) r.test_l1 = held_out_l1(model, data, 48);
+      history.push_back(r);
+      acc = StepRecord{}, acc_n = 0;
+      if (callbacks.record) callbacks.record(history);
+    }
+    if (callbacks.grid && t.grid_every > 0 && (step % t.grid_every == 0 || last))
+      callbacks.grid(step, preview_grid(model, preview_batch));
+    if (!settings.checkpoint.empty() && (step % t.checkpoint_every == 0)) {
+      double s = seconds_before + elapsed_s();
+      const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history};
+      save_checkpoint(settings.checkpoint, now);
+    }
+  }
+  if (stopped && !settings.checkpoint.empty()) {
+    double s = seconds_before + elapsed_s();
+    const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history};
+    save_checkpoint(settings.checkpoint, now);
+  }
+  model.eval();
+  TrainResult result{std::move(model), step >= t.steps, std::move(history)};
+  return result;
+}
+
+}  // namespace reenact::appearance
