@@ -10,3 +10,5 @@ target_sources(reenact_appearance PRIVATE appearance_options.cpp stickman.cpp pe
 # Networks, perceptual loss, model file, training (vunet.h, perceptual_loss.h, appearance_model.h, trainer.h).
 target_sources(reenact_appearance PRIVATE vunet.cpp perceptual_loss.cpp appearance_model.cpp trainer.cpp detail/batch.cpp renderer.cpp)
 target_compile_definitions(reenact_appearance PRIVATE REENACT_DEFAULT_APPEARANCE_MODEL="${CMAKE_SOURCE_DIR}/models/appearance/default.pt")
+# Held-out evaluation (evaluation.h): the metrics, the baselines, MoveNet pose consistency.
+target_sources(reenact_appearance PRIVATE evaluation.cpp evaluation_metrics.cpp)

@@ -29,13 +29,8 @@ PerceptualLoss::PerceptualLoss(const ObjectiveOptions& o, const std::string& mod
     for (size_t s = 1; s < kRandomWidths.size(); ++s) {
       for (int k = 0; k < 2; ++k) {
         const int64_t in = k == 0 ? kRandomWidths[s - 1] : kRandomWidths[s], out = kRandomWidths[s];
-        torch::nn::Conv2d c(torch::nn::Conv2dOptions(in, out, 3).padding(1));
         // He initialisation from our own generator, so the stack is the same in every process.
-        c->weight.copy_(at::randn(c->weight.sizes(), gen) * std::sqrt(2.0 / (in * 9)));
-        c->bias.zero_();
-        c->weight.set_requires_grad(false);
-        c->bias.set_requires_grad(false);
-        random_.push_back(c);
+        random_.emplace_back(at::randn({out, in, 3, 3}, gen) * std::sqrt(2.0 / (in * 9)), torch::zeros({out}));
       }
     }
     if (weights_.empty()) weights_ = {1.0, 1.0, 1.0};
@@ -56,8 +51,8 @@ std::vector<torch::Tensor> PerceptualLoss::features(const torch::Tensor& rgb01) 
     torch::Tensor h = (rgb01 - 0.45) / 0.25;
     for (size_t s = 0; s < 3; ++s) {
       if (s > 0) h = torch::avg_pool2d(h, 2);
-      h = torch::relu(random_[2 * s](h));
-      h = torch::relu(random_[2 * s + 1](h));
+      h = torch::relu(torch::conv2d(h, random_[2 * s].first, random_[2 * s].second, 1, 1));
+      h = torch::relu(torch::conv2d(h, random_[2 * s + 1].first, random_[2 * s + 1].second, 1, 1));
       out.push_back(h);
     }
   }
@@ -70,8 +65,12 @@ torch::Tensor PerceptualLoss::operator()(const torch::Tensor& prediction, const 
   // One pass over both halves; the truth's half is detached.
   const std::vector<torch::Tensor> f = features(torch::cat({prediction, truth.detach()}, 0));
   torch::Tensor loss = torch::zeros({}, prediction.options());
-  for (size_t l = 0; l < f.size(); ++l)
-    loss = loss + weights_[l] * (f[l].narrow(0, 0, B) - f[l].narrow(0, B, B).detach()).abs().mean();
+  // Each layer's distance relative to the truth's mean activation: layers of very different
+  // magnitude (ReLU6 maps vs unbounded residual sums) weigh alike, and the term is O(1).
+  for (size_t l = 0; l < f.size(); ++l) {
+    const torch::Tensor target = f[l].narrow(0, B, B).detach();
+    loss = loss + weights_[l] * (f[l].narrow(0, 0, B) - target).abs().mean() / (target.abs().mean() + 1e-6);
+  }
   return loss;
 }
 

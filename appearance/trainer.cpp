@@ -97,13 +97,14 @@ void load_checkpoint(const std::string& path, const State& s) {
     if (to_yaml(want) != to_yaml(got))
       throw Error(ErrorCode::kConfig, "'" + path + "' was made with other options; resume with the same config "
                                       "(only training.steps may change) or start afresh");
-    stored.options.training.steps = s.model->options.training.steps;
-    *s.model = std::move(stored);
-    *s.regressor = KeypointRegressor(*s.model->net);
+    // Into the live modules, so the optimisers keep pointing at the parameters they update.
+    torch::serialize::InputArchive net;
+    model.read("net", net);
+    s.model->net->load(net);
+    s.model->trained_on = stored.trained_on;
+    s.model->gamma_kl = stored.gamma_kl;
+    s.model->steps_trained = stored.steps_trained;
     (*s.regressor)->load(reg);
-    // The optimisers must point at the loaded parameters.
-    *s.optimizer = torch::optim::Adam(s.model->net->parameters(), s.optimizer->defaults());
-    *s.regressor_optimizer = torch::optim::Adam((*s.regressor)->parameters(), s.regressor_optimizer->defaults());
     s.optimizer->load(opt);
     s.regressor_optimizer->load(reg_opt);
     c10::IValue v;
@@ -157,6 +158,10 @@ std::string csv_row(const StepRecord& r) {
   s << r.step << "," << r.lr << "," << r.loss << "," << r.l1 << "," << r.perceptual << "," << r.alpha << "," << r.kl
     << "," << r.regressor << "," << r.gamma_kl << "," << r.test_l1 << "," << r.seconds;
   return s.str();
+}
+
+double dual_step(double gamma, double kl_nats, double budget_nats, double lr) {
+  return std::max(0.0, gamma + lr * (kl_nats - budget_nats));
 }
 
 double held_out_l1(AppearanceModel& model, const PersonDataset& data, int max_frames) {
@@ -290,7 +295,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     // 4. the dual step on γ
     const double kl = L.kl.item<double>();
     if (branch && step >= obj.kl_start_step)
-      model.gamma_kl = std::max(0.0, model.gamma_kl + obj.dual_lr * (kl - obj.info_budget_nats));
+      model.gamma_kl = dual_step(model.gamma_kl, kl, obj.info_budget_nats, obj.dual_lr);
     ++step, ++sitting_steps;
     model.steps_trained = step;
 

@@ -65,6 +65,9 @@ struct TrainResult {
 TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, const TrainerSettings& settings,
                              const TrainerCallbacks& callbacks);
 
+// The dual step on the KL multiplier: γ <- max(0, γ + η (KL − I_KL)).
+double dual_step(double gamma, double kl_nats, double budget_nats, double lr);
+
 // Masked-composite L1 of the model on held-out frames (appearance: the person's middle training
 // frame), at most `max_frames` of them, evenly spaced. Used for the training log.
 double held_out_l1(AppearanceModel& model, const PersonDataset& data, int max_frames);

@@ -8,4 +8,5 @@ target_link_libraries(reenact_test_support PUBLIC reenact_io GTest::gtest nlohma
 add_subdirectory(io)
 add_subdirectory(pose)
 add_subdirectory(behavior)
+add_subdirectory(appearance)
 add_subdirectory(pipeline)

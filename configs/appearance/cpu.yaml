@@ -6,7 +6,9 @@
 #   min_resolution 4 as official, so 6 scales instead of 7; latents at 4² and 8², as official.
 #   batch 8 (official 12): steps matter more than batch size under a time budget.
 #   steps: what fits in ~60 minutes; lr decays linearly to 10 % of 5e-4 over them.
-#   dual_lr 1e-4 (official 1e-5): γ must reach its working point within ~2 000 steps instead of 150 000.
+#   regressor_clamp 0.02 (official 1.2): a regressor that knows nothing of the pose has an MSE of about
+#     the joints' variance, 0.015 in [-1, 1] crop units on our clips; 1.2 never saturates, so the
+#     official term pushes forever. 0.02 stops pushing once the code tells nothing about the pose.
 #   augment_color 0.05: few videos per person; a small shared jitter keeps the code from memorising exposure.
 
 stickman:
@@ -35,11 +37,11 @@ objective:
   perceptual_weights: [1.0, 1.0, 1.0]  # one per layer (official: 1 for every VGG layer)
   alpha_weight: 1.0      # binary cross-entropy of alpha against the person mask
   info_budget_nats: 1000 # I_KL per sample (official)
-  dual_lr: 1.0e-4        # η of γ <- max(0, γ + η (KL - I_KL)) (official: 1e-5)
+  dual_lr: 1.0e-5        # η of γ <- max(0, γ + η (KL - I_KL)) (official)
   gamma_kl_init: 0.0
   kl_start_step: 4       # the KL term is on after this many steps (official: 4 batches)
   regressor_weight: 4.0  # - w · min(L_reg, clamp) (official: 4)
-  regressor_clamp: 1.2   # (official: 1.2)
+  regressor_clamp: 0.02  # (official: 1.2; see the top)
   regressor_steps: 5     # the regressor's own Adam steps per iteration (official: 5)
   regressor_lr: 1.0e-3   # (official)
 

@@ -1,5 +1,7 @@
 // `reenact eval behavior --model M --data D [--json]`: the paper's Tables 1-4 on the held-out split
 // (behavior/evaluation.h). Auxiliary networks are trained on the training split on the spot.
+// `reenact eval appearance --model M --data person.npz [--baseline-unet U] [--json]`: the renderer
+// on held-out frames against nearest-neighbour retrieval and the plain U-Net (appearance/evaluation.h).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -7,10 +9,14 @@
 #include <iostream>
 #include <memory>
 
+#include "appearance/appearance_model.h"
+#include "appearance/evaluation.h"
 #include "behavior/evaluation.h"
+#include "io/error.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/dataset_input.h"
 #include "pipeline/progress.h"
+#include "pose/pose_models.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -38,6 +44,66 @@ int run_eval_behavior(const EvalCliOptions& o, const GlobalOptions& global) {
   return 0;
 }
 
+struct EvalAppearanceCliOptions {
+  std::string model, data, baseline_unet;
+  bool json = false;
+  appearance::AppearanceEvalOptions options;
+};
+
+int run_eval_appearance(const EvalAppearanceCliOptions& o, const GlobalOptions& global) {
+  o.options.validate();  // before anything is loaded
+  std::vector<appearance::EvaluatedModel> models{
+      {"model", std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.model))}};
+  if (!o.baseline_unet.empty()) {
+    auto unet = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.baseline_unet));
+    if (unet->options.network.appearance_branch)
+      throw Error(ErrorCode::kUsage, "--baseline-unet '" + o.baseline_unet + "' has an appearance branch; give a model "
+                                     "trained with network.appearance_branch: false");
+    models.push_back({"U-Net (no appearance)", std::move(unet)});
+  }
+  const appearance::PersonDataset data = appearance::load_person_dataset(o.data);
+  appearance::AppearanceEvalOptions options = o.options;
+  if (options.models_dir.empty()) options.models_dir = pose::default_models_dir();
+  ProgressBar bar("eval", 0, progress_wanted(global.quiet) && !o.json);
+  const std::vector<appearance::AppearanceScores> rows = appearance::evaluate_appearance(
+      models, data, options, [&](const std::string&, int64_t done, int64_t total) {
+        bar.set_total(total);
+        bar.update(done);
+      });
+  bar.finish();
+  std::cout << (o.json ? appearance::to_json(rows, options) + "\n" : appearance::to_markdown(rows));
+  return 0;
+}
+
+void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) {
+  auto o = std::make_shared<EvalAppearanceCliOptions>();
+  CLI::App* a = eval.add_subcommand("appearance", "The appearance renderer on a person dataset's held-out frames, "
+                                                  "with nearest-neighbour and U-Net baselines");
+  a->add_option("--model", o->model, "Appearance model file (.pt)")->required()->check(CLI::ExistingFile);
+  a->add_option("--data", o->data, "Person dataset (.npz from 'reenact appearance dataset'); scored on its held-out "
+                                   "frames, appearance from a training frame of the same person")
+      ->required()
+      ->check(CLI::ExistingFile);
+  a->add_option("--baseline-unet", o->baseline_unet, "Also score this model without appearance branch "
+                                                     "(network.appearance_branch: false)")
+      ->check(CLI::ExistingFile);
+  a->add_flag("--json", o->json, "Print one JSON object instead of the table");
+  a->add_option("--max-frames", o->options.max_frames_per_person, "Held-out frames per person, the first in time (0 = all)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  a->add_option("--models", o->options.models_dir, "Folder of the pose models (MoveNet-thunder judges the poses)");
+  a->add_option("--mask-dilation", o->options.mask_dilation_px, "Person mask dilation for the masked L1, px")
+      ->capture_default_str();
+  a->add_option("--min-score", o->options.min_keypoint_score, "MoveNet keypoints below this score count as missed")
+      ->capture_default_str();
+  a->footer("Metrics: PSNR (dB), SSIM, L1 in the dilated person mask and on the crop (composites over grey, [0, 1]);\n"
+            "pose error = MoveNet-thunder on the render vs the conditioning joints (torso lengths) and its missed\n"
+            "keypoints; flicker = frame-to-frame change in the person region / the real video's.\n"
+            "Example:\n  reenact eval appearance --model aerobics.pt --data aerobics.npz --baseline-unet aerobics_unet.pt "
+            "--max-frames 200");
+  a->callback([o, &global, &run] { run = [o, &global] { return run_eval_appearance(*o, global); }; });
+}
+
 }  // namespace
 
 void add_eval(CLI::App& app, const GlobalOptions& global, Run& run) {
@@ -60,6 +126,7 @@ void add_eval(CLI::App& app, const GlobalOptions& global, Run& run) {
   b->add_option("--sample-starts", o->options.sample_starts, "Start postures for ASD/FSD/APD")->capture_default_str();
   b->footer("Example:\n  reenact eval behavior --model full.pt --data cmu_bandai.npz");
   b->callback([o, &global, &run] { run = [o, &global] { return run_eval_behavior(*o, global); }; });
+  add_eval_appearance(*eval, global, run);
 }
 
 }  // namespace reenact::pipeline

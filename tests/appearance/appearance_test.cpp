@@ -1,0 +1,242 @@
+// The appearance stage's units on real frames: stickman drawing against hand-placed keypoints,
+// crop -> paste round trip, box smoothing, KL and the dual step, the BlazePose perceptual features
+// (differentiable), model save -> load, and the resolution check.
+#include <gtest/gtest.h>
+#include <torch/torch.h>
+
+#include <cmath>
+#include <fstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "appearance/appearance_model.h"
+#include "appearance/perceptual_loss.h"
+#include "appearance/person_crop.h"
+#include "appearance/stickman.h"
+#include "appearance/trainer.h"
+#include "io/error.h"
+#include "io/skeleton.h"
+#include "io/video_reader.h"
+#include "pose/pose_models.h"
+#include "tests/support/test_support.h"
+
+namespace reenact::appearance {
+namespace {
+
+using namespace reenact::h36m;
+
+// A person standing in a T-pose, facing the camera (their right on the image's left), in a 128 px crop.
+BodyKeypoints t_pose() {
+  BodyKeypoints k;
+  auto set = [&](int j, float x, float y) { k.px[j] = {x, y}, k.visibility[j] = 1; };
+  set(kPelvis, 64, 70), set(kRHip, 56, 70), set(kLHip, 72, 70), set(kRKnee, 56, 90), set(kLKnee, 72, 90);
+  set(kRAnkle, 56, 110), set(kLAnkle, 72, 110), set(kSpine, 64, 55), set(kThorax, 64, 40), set(kNeckNose, 64, 30);
+  set(kHeadTop, 64, 20), set(kRShoulder, 52, 40), set(kLShoulder, 76, 40), set(kRElbow, 36, 40);
+  set(kLElbow, 92, 40), set(kRWrist, 20, 40), set(kLWrist, 108, 40);
+  return k;
+}
+
+TEST(Stickman, LimbsTorsoAndHeadInTheirChannels) {
+  const cv::Mat s = draw_stickman(t_pose(), 128, StickmanOptions{});
+  ASSERT_EQ(s.type(), CV_8UC3);
+  auto at = [&](int x, int y) { return s.at<cv::Vec3b>(y, x); };
+  EXPECT_EQ(at(28, 40), cv::Vec3b(255, 0, 0));  // right forearm: channel 0 only
+  EXPECT_EQ(at(100, 40), cv::Vec3b(0, 255, 0)); // left forearm: channel 1 only
+  EXPECT_EQ(at(56, 100)[0], 255);               // right shin
+  EXPECT_EQ(at(64, 55)[2], 255);                // inside the torso polygon
+  EXPECT_EQ(at(64, 55)[0], 0);
+  EXPECT_EQ(at(64, 25), cv::Vec3b(127, 127, 0));// head line, half intensity in both limb channels
+  EXPECT_EQ(at(28, 45), cv::Vec3b(0, 0, 0));    // 5 px off a 3 px line
+  EXPECT_EQ(at(10, 10), cv::Vec3b(0, 0, 0));
+  StickmanOptions four;
+  four.channels = 4;
+  const cv::Mat s4 = draw_stickman(t_pose(), 128, four);
+  ASSERT_EQ(s4.channels(), 4);
+  EXPECT_EQ(s4.at<cv::Vec4b>(25, 64), cv::Vec4b(0, 0, 0, 255));
+}
+
+TEST(Stickman, LineWidthScalesWithTheImage) {
+  BodyKeypoints k = t_pose();
+  for (auto& p : k.px) p *= 2;
+  const cv::Mat s = draw_stickman(k, 256, StickmanOptions{});  // 6 px lines
+  EXPECT_EQ(s.at<cv::Vec3b>(80 + 2, 56)[0], 255);
+  EXPECT_EQ(s.at<cv::Vec3b>(80 + 5, 56)[0], 0);
+}
+
+TEST(Stickman, MirroredSwapsSidesAndFlipsX) {
+  const BodyKeypoints m = t_pose().mirrored(128);
+  // The right wrist of the mirror image is where the left wrist was, reflected.
+  EXPECT_FLOAT_EQ(m.px[kRWrist].x(), 127 - 108.0f);
+  EXPECT_FLOAT_EQ(m.px[kLWrist].x(), 127 - 20.0f);
+  EXPECT_FLOAT_EQ(m.px[kHeadTop].x(), 127 - 64.0f);
+  // Drawn and flipped back, the mirror image is the original with the limb channels swapped (a
+  // mirrored person's visual right arm is its left one).
+  cv::Mat a = draw_stickman(t_pose(), 128, {}), flipped;
+  cv::flip(draw_stickman(m, 128, {}), flipped, 1);
+  std::vector<cv::Mat> c;
+  cv::split(a, c);
+  std::swap(c[0], c[1]);
+  cv::merge(c, a);
+  EXPECT_GT(test::psnr(a, flipped), 30);
+}
+
+TEST(PersonCrop, CropThenPasteIsWithinOnePixel) {
+  io::VideoReader reader(test::data_file("videos/romp_sample_video2_aerobics.mp4"));
+  io::Frame f;
+  ASSERT_TRUE(reader.read(f));
+  // A bright dot on the real frame; its centroid must come back where it was.
+  cv::Mat frame = f.bgr.clone();
+  const cv::Point2d dot(1003.4, 511.7);
+  // (large enough that the 5.5x downsampling of the crop does not alias it)
+  cv::circle(frame, cv::Point(int(dot.x * 16), int(dot.y * 16)), 30 * 16, cv::Scalar(0, 255, 0), cv::FILLED, cv::LINE_AA, 4);
+  const CropBox box{960.3, 540.8, 700.0};
+  const cv::Mat crop = crop_image(frame, box, 128);
+  cv::Mat back(frame.size(), CV_8UC3, cv::Scalar::all(0));
+  paste_crop(back, crop, cv::Mat(128, 128, CV_8U, cv::Scalar(255)), box);
+  auto centroid = [&](const cv::Mat& img) {
+    cv::Mat green;
+    cv::inRange(img, cv::Scalar(0, 200, 0), cv::Scalar(80, 255, 80), green);
+    const cv::Moments m = cv::moments(green(cv::Rect(950, 450, 110, 120)), true);
+    return cv::Point2d(950 + m.m10 / m.m00, 450 + m.m01 / m.m00);
+  };
+  const cv::Point2d a = centroid(frame), b = centroid(back);
+  EXPECT_LT(std::hypot(a.x - b.x, a.y - b.y), 1.0) << a << " vs " << b;
+  // Keypoints make the same round trip exactly.
+  const BodyKeypoints k = to_image(to_crop(t_pose(), box, 128), box, 128);
+  for (int j = 0; j < 17; ++j) EXPECT_NEAR((k.px[j] - t_pose().px[j]).norm(), 0, 1e-3);
+  // A keypoint lands on the crop pixel that shows it.
+  const BodyKeypoints in_crop = to_crop(BodyKeypoints{{Eigen::Vector2f(float(dot.x), float(dot.y))}, {}}, box, 128);
+  const cv::Vec3b c = crop.at<cv::Vec3b>(int(std::lround(in_crop.px[0].y())), int(std::lround(in_crop.px[0].x())));
+  EXPECT_GT(c[1], 200);
+}
+
+TEST(PersonCrop, BoxCoversThePoseAndSmoothingFillsGaps) {
+  const CropBox b = crop_box_for(t_pose(), {});
+  EXPECT_NEAR(b.cx, 64, 1e-9);
+  EXPECT_NEAR(b.cy, 65, 1e-9);
+  EXPECT_NEAR(b.side_px, 1.3 * 90, 1e-9);  // the longer side: 88 px wide, 90 px tall
+  std::vector<std::optional<CropBox>> raw = {CropBox{0, 0, 10}, std::nullopt, CropBox{10, 0, 30}, std::nullopt};
+  CropOptions none;
+  none.smoothing_s = 0;
+  const auto filled = smooth_boxes(raw, 25, none);
+  EXPECT_DOUBLE_EQ(filled[1].cx, 0);   // ties go to the earlier frame
+  EXPECT_DOUBLE_EQ(filled[3].side_px, 30);
+  CropOptions three;
+  three.smoothing_s = 2 / 25.0;  // half window = round(2 / 2) = 1 frame each side
+  const auto smoothed = smooth_boxes(raw, 25, three);
+  EXPECT_NEAR(smoothed[1].cx, (0 + 0 + 10) / 3.0, 1e-9);
+  EXPECT_NEAR(smoothed[0].cx, 0, 1e-9);
+}
+
+TEST(Objective, KlOfKnownGaussiansAndDualStep) {
+  Posterior q;
+  q.mean = {torch::zeros({2, 3, 4, 4}), torch::ones({2, 3, 8, 8})};
+  q.log_sigma = {torch::zeros({2, 3, 4, 4}), torch::zeros({2, 3, 8, 8})};
+  const torch::Tensor kl = q.kl();
+  ASSERT_EQ(kl.sizes(), torch::IntArrayRef({2}));
+  EXPECT_NEAR(kl[0].item<double>(), 0.5 * 3 * 64, 1e-4);  // (m² + s² − 1)/2 − log s = 1/2 per dim
+  q.mean = {torch::zeros({1, 1, 1, 1})};
+  q.log_sigma = {torch::full({1, 1, 1, 1}, std::log(2.0))};
+  EXPECT_NEAR(q.kl().item<double>(), 0.5 * (4 - 1) - std::log(2.0), 1e-5);
+  EXPECT_DOUBLE_EQ(dual_step(0.5, 1500, 1000, 1e-4), 0.55);  // over budget: γ grows
+  EXPECT_DOUBLE_EQ(dual_step(0.01, 0, 1000, 1e-4), 0.0);     // never below 0
+}
+
+AppearanceOptions tiny_options() {
+  AppearanceOptions o;
+  o.network.resolution = 32;
+  o.network.base_channels = 8;
+  o.network.max_channels = 16;
+  o.network.blocks_per_scale = 1;
+  o.objective.perceptual = PerceptualNet::kNone;
+  o.validate();
+  return o;
+}
+
+TEST(AppearanceModelFile, SaveLoadGivesTheSameOutput) {
+  torch::manual_seed(3);
+  AppearanceModel m = AppearanceModel::create(tiny_options());
+  m.trained_on = {"clip.mp4"};
+  m.steps_trained = 7;
+  m.eval();
+  const torch::Tensor img = torch::rand({2, 3, 32, 32}) * 2 - 1, stick = torch::rand({2, 3, 32, 32});
+  torch::NoGradGuard no_grad;
+  const torch::Tensor before = m.net->decode(stick, m.net->encode(img, stick).sample(false));
+  test::TempDir tmp;
+  save_appearance_model(m, tmp.file("m.pt"));
+  EXPECT_FALSE(std::filesystem::exists(tmp.file("m.pt.part")));
+  AppearanceModel back = load_appearance_model(tmp.file("m.pt"));
+  EXPECT_EQ(back.trained_on, m.trained_on);
+  EXPECT_EQ(back.steps_trained, 7);
+  EXPECT_EQ(to_yaml(back.options), to_yaml(m.options));
+  const torch::Tensor after = back.net->decode(stick, back.net->encode(img, stick).sample(false));
+  EXPECT_TRUE(torch::equal(before, after));
+  ASSERT_EQ(after.sizes(), torch::IntArrayRef({2, 4, 32, 32}));
+}
+
+TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
+  test::TempDir tmp;
+  auto code_of = [](auto&& f) {
+    try {
+      f();
+    } catch (const Error& e) {
+      return e.code();
+    }
+    return ErrorCode::kInternal;
+  };
+  EXPECT_EQ(code_of([&] { load_appearance_model(tmp.file("missing.pt")); }), ErrorCode::kModel);
+  std::ofstream(tmp.file("junk.pt")) << "not a model";
+  EXPECT_EQ(code_of([&] { load_appearance_model(tmp.file("junk.pt")); }), ErrorCode::kModel);
+  const AppearanceModel m = AppearanceModel::create(tiny_options());
+  EXPECT_EQ(code_of([&] { require_resolution(m, 64, "the data", "test"); }), ErrorCode::kModel);
+  EXPECT_NO_THROW(require_resolution(m, 32, "the data", "test"));
+}
+
+TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
+  for (const char* name : {"cpu.yaml", "paper.yaml"}) {
+    const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/" + name);
+    EXPECT_EQ(to_yaml(parse_appearance_options(to_yaml(o), "round trip")), to_yaml(o)) << name;
+  }
+  const AppearanceOptions paper = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/paper.yaml");
+  EXPECT_EQ(paper.network.resolution, 256);
+  EXPECT_EQ(paper.network.scales(), 7);
+  EXPECT_EQ(paper.training.batch, 12);
+  try {
+    parse_appearance_options("network:\n  resolution: 100\n", "x.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kConfig);
+    EXPECT_NE(std::string(e.what()).find("network.resolution = 100"), std::string::npos) << e.what();
+  }
+  try {
+    parse_appearance_options("training:\n  stpes: 3\n", "x.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("stpes"), std::string::npos) << e.what();
+  }
+}
+
+TEST(PerceptualLoss, BlazePoseFeaturesAreDifferentiableAndSeeDifferences) {
+  const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/cpu.yaml");
+  const PerceptualLoss p(o.objective, pose::default_models_dir());
+  io::VideoReader reader(test::data_file("videos/romp_sample_video2_aerobics.mp4"));
+  io::Frame f;
+  ASSERT_TRUE(reader.read(f));
+  const cv::Mat crop = crop_image(f.bgr, {960, 540, 900}, 128);
+  const torch::Tensor truth = (image_tensor({crop}) + 1) / 2;
+  const std::vector<torch::Tensor> feats = p.features(truth);
+  ASSERT_EQ(feats.size(), 3u);
+  EXPECT_EQ(feats[0].size(2), 64);  // 1/2, 1/4, 1/8 of the input
+  EXPECT_EQ(feats[1].size(2), 32);
+  EXPECT_EQ(feats[2].size(2), 16);
+  torch::Tensor blurred = torch::avg_pool2d(truth, 5, 1, 2).detach().requires_grad_(true);
+  const torch::Tensor loss = p(blurred, truth);
+  EXPECT_GT(loss.item<double>(), 0.05);
+  EXPECT_NEAR(p(truth, truth).item<double>(), 0, 1e-6);
+  loss.backward();
+  ASSERT_TRUE(blurred.grad().defined());
+  EXPECT_GT(blurred.grad().abs().sum().item<double>(), 0);
+}
+
+}  // namespace
+}  // namespace reenact::appearance
