@@ -30,6 +30,7 @@ AppearanceModel AppearanceModel::create(const AppearanceOptions& options) {
   AppearanceModel m;
   m.options = options;
   m.gamma_kl = options.objective.gamma_kl_init;
+  torch::manual_seed(options.training.seed);  // the initial weights, too, follow from the seed
   m.net = VUNet(options);
   return m;
 }

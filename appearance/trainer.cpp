@@ -64,6 +64,8 @@ struct State {
   int64_t* step;
   double* seconds;
   std::vector<StepRecord>* history;
+  StepRecord* acc;   // sums since the last record, so a resumed run logs what an uninterrupted one does
+  int* acc_n;
 };
 
 void save_checkpoint(const std::string& path, const State& s) {
@@ -79,6 +81,8 @@ void save_checkpoint(const std::string& path, const State& s) {
   a.write("step", c10::IValue(*s.step));
   a.write("seconds", c10::IValue(*s.seconds));
   a.write("history", c10::IValue(history_csv(*s.history)));
+  a.write("accumulated", c10::IValue(csv_row(*s.acc, 17)));
+  a.write("accumulated_steps", c10::IValue(static_cast<int64_t>(*s.acc_n)));
   save_archive_atomically(a, path);
 }
 
@@ -111,6 +115,10 @@ void load_checkpoint(const std::string& path, const State& s) {
     a.read("step", v), *s.step = v.toInt();
     a.read("seconds", v), *s.seconds = v.toDouble();
     a.read("history", v), *s.history = parse_history(v.toStringRef());
+    a.read("accumulated", v);
+    const std::vector<StepRecord> acc = parse_history(csv_header() + "\n" + v.toStringRef() + "\n");
+    if (acc.size() == 1) *s.acc = acc[0];
+    a.read("accumulated_steps", v), *s.acc_n = static_cast<int>(v.toInt());
   } catch (const c10::Error& e) {
     throw Error(ErrorCode::kModel, "'" + path + "': unreadable checkpoint: " + e.what_without_backtrace());
   }
@@ -152,9 +160,9 @@ cv::Mat preview_grid(AppearanceModel& model, const detail::PairBatch& b) {
 
 std::string csv_header() { return "step,lr,loss,l1,perceptual,alpha_bce,kl,regressor,gamma_kl,test_l1,seconds"; }
 
-std::string csv_row(const StepRecord& r) {
+std::string csv_row(const StepRecord& r, int precision) {
   std::ostringstream s;
-  s.precision(8);
+  s.precision(precision);
   s << r.step << "," << r.lr << "," << r.loss << "," << r.l1 << "," << r.perceptual << "," << r.alpha << "," << r.kl
     << "," << r.regressor << "," << r.gamma_kl << "," << r.test_l1 << "," << r.seconds;
   return s.str();
@@ -210,7 +218,9 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   int64_t step = 0;
   double seconds_before = 0;
   std::vector<StepRecord> history;
-  const State state{&model, &regressor, &optimizer, &reg_optimizer, &step, &seconds_before, &history};
+  StepRecord acc;
+  int acc_n = 0;
+  const State state{&model, &regressor, &optimizer, &reg_optimizer, &step, &seconds_before, &history, &acc, &acc_n};
   if (settings.resume) {
     load_checkpoint(settings.checkpoint, state);
     model.net->train();
@@ -232,8 +242,6 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
 
   const auto start = Clock::now();
   auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  StepRecord acc;
-  int acc_n = 0;
   int64_t sitting_steps = 0;
   bool stopped = false;
   while (step < t.steps) {
@@ -317,13 +325,13 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       callbacks.grid(step, preview_grid(model, preview_batch));
     if (!settings.checkpoint.empty() && (step % t.checkpoint_every == 0)) {
       double s = seconds_before + elapsed_s();
-      const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history};
+      const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n};
       save_checkpoint(settings.checkpoint, now);
     }
   }
   if (stopped && !settings.checkpoint.empty()) {
     double s = seconds_before + elapsed_s();
-    const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history};
+    const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n};
     save_checkpoint(settings.checkpoint, now);
   }
   model.eval();

@@ -36,7 +36,7 @@ struct StepRecord {
   double seconds = 0;        // since the run (all sittings) started
 };
 std::string csv_header();
-std::string csv_row(const StepRecord& r);
+std::string csv_row(const StepRecord& r, int precision = 8);
 
 struct TrainerSettings {
   std::string checkpoint;    // "" = none

@@ -58,15 +58,20 @@ PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair
     const PersonFrame& t = data.frames[pairs[b].first];
     const PersonFrame& a = data.frames[pairs[b].second];
     const Augment& g = augment[b];
+    // New buffers for every change: the dataset's frames are shared and must stay as they are.
     cv::Mat ti = t.image, tm = t.mask, ai = a.image;
     BodyKeypoints tj = t.joints, aj = a.joints;
     if (g.flip) {
-      cv::flip(ti, ti, 1), cv::flip(tm, tm, 1), cv::flip(ai, ai, 1);
+      cv::Mat fi, fm, fa;
+      cv::flip(ti, fi, 1), cv::flip(tm, fm, 1), cv::flip(ai, fa, 1);
+      ti = fi, tm = fm, ai = fa;
       tj = tj.mirrored(S), aj = aj.mirrored(S);
     }
     if (g.gain != 1 || g.offset != 0) {
-      ti.convertTo(ti, CV_8UC3, g.gain, g.offset * 255);
-      ai.convertTo(ai, CV_8UC3, g.gain, g.offset * 255);
+      cv::Mat ci, ca;
+      ti.convertTo(ci, CV_8UC3, g.gain, g.offset * 255);
+      ai.convertTo(ca, CV_8UC3, g.gain, g.offset * 255);
+      ti = ci, ai = ca;
     }
     target.push_back(ti), mask.push_back(tm), appearance.push_back(ai);
     target_stick.push_back(draw_stickman(tj, S, stickman));

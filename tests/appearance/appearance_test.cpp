@@ -10,6 +10,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "appearance/appearance_model.h"
+#include "appearance/detail/batch.h"
 #include "appearance/perceptual_loss.h"
 #include "appearance/person_crop.h"
 #include "appearance/stickman.h"
@@ -126,6 +127,33 @@ TEST(PersonCrop, BoxCoversThePoseAndSmoothingFillsGaps) {
   const auto smoothed = smooth_boxes(raw, 25, three);
   EXPECT_NEAR(smoothed[1].cx, (0 + 0 + 10) / 3.0, 1e-9);
   EXPECT_NEAR(smoothed[0].cx, 0, 1e-9);
+}
+
+TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
+  PersonDataset d;
+  d.crop_size = 32;
+  d.videos = {{"v.mp4", 64, 64, 25}};
+  for (int i = 0; i < 2; ++i) {
+    PersonFrame f;
+    f.image = cv::Mat(32, 32, CV_8UC3);
+    cv::randu(f.image, 0, 255);
+    f.mask = cv::Mat::zeros(32, 32, CV_8U);
+    f.mask.colRange(0, 8).setTo(255);
+    f.joints = t_pose();
+    for (auto& p : f.joints.px) p /= 4;
+    d.frames.push_back(f);
+  }
+  const cv::Mat before = d.frames[0].image.clone();
+  detail::Augment flip;
+  flip.flip = true, flip.gain = 1.1f;
+  const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {flip}, StickmanOptions{});
+  EXPECT_EQ(cv::norm(before, d.frames[0].image, cv::NORM_INF), 0);  // the shared frame is untouched
+  EXPECT_EQ(cv::countNonZero(d.frames[0].mask.colRange(0, 8)), 8 * 32);
+  // The batch's mask is mirrored: the person's columns are now on the right.
+  EXPECT_NEAR(b.target_mask[0][0].narrow(1, 24, 8).mean().item<float>(), 1.0f, 1e-6);
+  EXPECT_NEAR(b.target_mask[0][0].narrow(1, 0, 8).mean().item<float>(), 0.0f, 1e-6);
+  // Joints mirrored with their labels: the right wrist sits where the left one was, reflected.
+  EXPECT_NEAR((b.target_joints[0][2 * kRWrist].item<float>() + 1) / 2 * 32, 31 - 108 / 4.0f, 1e-4);
 }
 
 TEST(Objective, KlOfKnownGaussiansAndDualStep) {
