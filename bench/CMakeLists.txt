@@ -15,3 +15,7 @@ add_executable(behavior_bench behavior_bench.cpp)
 target_link_libraries(behavior_bench PRIVATE reenact_behavior nlohmann_json::nlohmann_json spdlog::spdlog)
 target_compile_definitions(behavior_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   REENACT_DEFAULT_TEST_DATA="${REENACT_DEFAULT_TEST_DATA}")
+
+add_executable(appearance_bench appearance_bench.cpp)
+target_link_libraries(appearance_bench PRIVATE reenact_appearance nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
+target_compile_definitions(appearance_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -17,3 +17,7 @@ echo
 echo "## Behavior model: training iteration (paper.yaml) and transfer, reenact vs PyTorch"
 # /usr/bin/python3 with python3-torch runs the same model (scripts/bench/behavior_step.py).
 "$build/bench/behavior_bench" --repeats "${REPEATS:-10}"
+echo
+echo "## Appearance renderer (VUNet): training step and rendering, reenact vs PyTorch"
+# /usr/bin/python3 with python3-torch runs the same network (scripts/bench/appearance_step.py).
+"$build/bench/appearance_bench" --repeats "${REPEATS:-5}"

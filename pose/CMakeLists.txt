@@ -4,7 +4,7 @@ add_library(reenact_pose)
 target_include_directories(reenact_pose PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pose
   PUBLIC reenact_io ${TORCH_LIBRARIES}
-  PRIVATE nlohmann_json::nlohmann_json)
+  PRIVATE nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt)  # the one spdlog registry of the program (a header-only copy logged to stdout)
 # Graph runner (pose/graph_model.h; torch entry pose/detail/graph_model_torch.h; ops in pose/detail/).
 target_sources(reenact_pose PRIVATE
   graph_model.cpp
