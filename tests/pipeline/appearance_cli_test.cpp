@@ -114,6 +114,16 @@ TEST_F(AppearanceCli, TrainingLowersHeldOutL1AndResumesExactly) {
   EXPECT_GT(fs::file_size(tmp_->file("whole.grid.png")), 1000u);
 }
 
+TEST_F(AppearanceCli, FineTunesFromAPretrainedModel) {
+  const auto r = run("train appearance --init " + shell_quote(tmp_->file("whole.pt")) + " --data " +
+                     shell_quote(tmp_->file("d32.npz")) + " --steps 25 -o " + shell_quote(tmp_->file("tuned.pt")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  // Starts where the pre-trained model is: its first record is already below the fresh run's.
+  const auto tuned = csv_column(tmp_->file("tuned.csv"), "l1"), fresh = csv_column(tmp_->file("whole.csv"), "l1");
+  ASSERT_EQ(tuned.size(), 1u);
+  EXPECT_LT(std::stod(tuned[0]), std::stod(fresh[0]));
+}
+
 TEST_F(AppearanceCli, RendersCropsAndPastesIntoTheFrame) {
   const std::string model = shell_quote(tmp_->file("whole.pt")), poses = shell_quote(tmp_->file("poses.npz"));
   const std::string video = test::data_file("videos/romp_sample_video2_aerobics.mp4");
