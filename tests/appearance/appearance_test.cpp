@@ -221,7 +221,7 @@ TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
 }
 
 TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
-  for (const char* name : {"cpu.yaml", "paper.yaml"}) {
+  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml"}) {
     const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/" + name);
     EXPECT_EQ(to_yaml(parse_appearance_options(to_yaml(o), "round trip")), to_yaml(o)) << name;
   }
