@@ -1,0 +1,36 @@
+#!/usr/bin/python3
+"""Markdown tables from `reenact eval appearance --json` files (scripts/appearance/evaluate.sh).
+
+One table per file (named <person>.<run>.json): every method's row, the model's first.
+  scripts/appearance/eval_table.py eval-appearance/*.json
+"""
+import json
+import math
+import os
+import sys
+
+COLUMNS = [("psnr", "PSNR dB", "{:.2f}"), ("ssim", "SSIM", "{:.3f}"), ("l1_masked", "masked L1", "{:.4f}"),
+           ("l1", "L1", "{:.4f}"), ("pose_error", "pose error (torso)", "{:.3f}"),
+           ("pose_missed", "missed kp", "{:.1%}"), ("flicker", "flicker", "{:.2f}")]
+
+
+def cell(value, fmt):
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "–"
+    return fmt.format(value)
+
+
+def main(paths):
+    for path in paths:
+        with open(path) as f:
+            data = json.load(f)
+        print(f"\n{os.path.basename(path)[:-5]}\n")
+        print("| method | frames | " + " | ".join(c[1] for c in COLUMNS) + " |")
+        print("|---|---|" + "---|" * len(COLUMNS))
+        for row in data["rows"]:
+            cells = [cell(row.get(k), fmt) for k, _, fmt in COLUMNS]
+            print(f"| {row['method']} | {row['frames']} | " + " | ".join(cells) + " |")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
