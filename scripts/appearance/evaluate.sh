@@ -26,8 +26,7 @@ mkdir -p "$OUT"
 # Minutes left of a run's budget: the budget minus the seconds its CSV log has recorded.
 left() {
   [ -f "$2" ] || { echo "$1"; return; }
-  tail -n 1 "$2" | awk -F, -v b="$1" 'NR == 1 && $NF ~ /^[0-9.]+$/ { l = b - $NF / 60; print (l > 0 ? l : 0); exit }
-                                      END { if (NR == 0) print b }'
+  tail -n 1 "$2" | awk -F, -v b="$1" '{ if ($NF ~ /^[0-9.]+$/) { l = b - $NF / 60; print (l > 0 ? l : 0) } else print b }'
 }
 
 # train NAME DATA ARGS...: one budgeted run, resumed if a checkpoint is there; skipped when done.
