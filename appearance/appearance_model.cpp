@@ -8,6 +8,7 @@
 
 #include <opencv2/core.hpp>
 
+#include "io/atomic_file.h"
 #include "io/error.h"
 
 namespace reenact::appearance {
@@ -76,15 +77,7 @@ AppearanceModel read_appearance_model(torch::serialize::InputArchive& a, const s
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {
-  const std::string part = path + ".part";
-  try {
-    archive.save_to(part);
-    std::filesystem::rename(part, path);
-  } catch (const std::exception& e) {
-    std::error_code ignored;
-    std::filesystem::remove(part, ignored);
-    throw Error(ErrorCode::kOutput, "cannot write '" + path + "': " + e.what() + " (is the folder writable?)");
-  }
+  io::write_atomically(path, [&](const std::string& part) { archive.save_to(part); });
 }
 
 void save_appearance_model(const AppearanceModel& model, const std::string& path) {

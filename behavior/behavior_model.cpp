@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <sstream>
 
+#include "io/atomic_file.h"
 #include "io/error.h"
 #include "io/motion_dataset.h"
 
@@ -145,15 +146,7 @@ std::string default_model_path() {
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {
-  const std::string part = path + ".part";
-  try {
-    archive.save_to(part);
-    std::filesystem::rename(part, path);
-  } catch (const std::exception& e) {
-    std::error_code ignored;
-    std::filesystem::remove(part, ignored);
-    throw Error(ErrorCode::kOutput, "cannot write '" + path + "': " + e.what() + " (is the folder writable?)");
-  }
+  io::write_atomically(path, [&](const std::string& part) { archive.save_to(part); });
 }
 
 void save_behavior_model(const BehaviorModel& model, const std::string& path) {

@@ -2,6 +2,7 @@
 # libav*, numpy .npz files, motion-capture readers.
 add_library(reenact_io
   error.cpp
+  atomic_file.cpp
   video_info.cpp
   video_reader.cpp
   video_writer.cpp

@@ -1,10 +1,12 @@
 # test_appearance: every unit of reenact_appearance, one binary (each torch test process costs ~0.6 s
 # to start). Units add their files with their own target_sources line.
 add_executable(test_appearance)
-target_link_libraries(test_appearance PRIVATE reenact_appearance reenact_io reenact_test_support GTest::gtest_main)
+target_link_libraries(test_appearance PRIVATE reenact_appearance reenact_pose reenact_io reenact_test_support GTest::gtest_main)
 target_compile_definitions(test_appearance PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Evaluation metrics against hand-computed values, and its error paths.
 target_sources(test_appearance PRIVATE evaluation_test.cpp)
 # Stickman, crops, objective, model file, options, perceptual features.
 target_sources(test_appearance PRIVATE appearance_test.cpp)
+# The shipped model (models/appearance/default.pt).
+target_sources(test_appearance PRIVATE shipped_model_test.cpp)
 gtest_discover_tests(test_appearance DISCOVERY_TIMEOUT 60 PROPERTIES LABELS appearance)
