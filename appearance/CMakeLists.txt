@@ -12,3 +12,5 @@ target_sources(reenact_appearance PRIVATE vunet.cpp perceptual_loss.cpp appearan
 target_compile_definitions(reenact_appearance PRIVATE REENACT_DEFAULT_APPEARANCE_MODEL="${CMAKE_SOURCE_DIR}/models/appearance/default.pt")
 # Held-out evaluation (evaluation.h): the metrics, the baselines, MoveNet pose consistency.
 target_sources(reenact_appearance PRIVATE evaluation.cpp evaluation_metrics.cpp)
+# Swaps (evaluation.h evaluate_swaps): the appearance of one person in the poses of another.
+target_sources(reenact_appearance PRIVATE swap_evaluation.cpp)

@@ -13,52 +13,39 @@
 #include <sstream>
 
 #include "appearance/appearance_model.h"
+#include "appearance/detail/eval_common.h"
 #include "appearance/renderer.h"
 #include "io/error.h"
 #include "pose/pose_models.h"
 
 namespace reenact::appearance {
-namespace {
+namespace detail {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr int kMoveNetSize = 256;
 
-// MoveNet-thunder on one crop: the 17 COCO keypoints as (x, y) in the crop's pixels and score.
-class MoveNet {
- public:
-  explicit MoveNet(const std::string& models_dir) : model_(pose::load_pose_model(models_dir, "movenet-thunder")) {
-    const std::vector<pose::TensorSpec>& in = model_.inputs();
-    const std::vector<int64_t> want{1, kMoveNetSize, kMoveNetSize, 3};
-    if (in.size() != 1 || in[0].type != pose::TensorType::kInt32 || in[0].shape != want)
-      throw Error(ErrorCode::kModel, "'" + model_.path() + "': expected MoveNet-thunder's one int32 [1, 256, 256, 3] "
-                                     "input; re-run scripts/setup.sh to restore the pinned models");
-  }
-  std::array<Eigen::Vector3f, 17> keypoints(const cv::Mat& bgr) const {
-    cv::Mat square, rgb;
-    cv::resize(bgr, square, cv::Size(kMoveNetSize, kMoveNetSize), 0, 0, cv::INTER_LINEAR);
-    cv::cvtColor(square, rgb, cv::COLOR_BGR2RGB);
-    std::vector<int32_t> input(rgb.data, rgb.data + kMoveNetSize * kMoveNetSize * 3);
-    const std::vector<pose::HostTensor> out =
-        model_.run({pose::HostTensor::from_ints({1, kMoveNetSize, kMoveNetSize, 3}, std::move(input))});
-    if (out.empty() || out[0].floats.size() != 17 * 3)
-      throw Error(ErrorCode::kModel, "'" + model_.path() + "': expected a [1, 1, 17, 3] output (y, x, score)");
-    const std::vector<float>& yxs = out[0].floats;  // normalised to the input's side
-    std::array<Eigen::Vector3f, 17> k;
-    for (int i = 0; i < 17; ++i) k[i] = {yxs[i * 3 + 1] * bgr.cols, yxs[i * 3] * bgr.rows, yxs[i * 3 + 2]};
-    return k;
-  }
+MoveNet::MoveNet(const std::string& models_dir) : model_(pose::load_pose_model(models_dir, "movenet-thunder")) {
+  const std::vector<pose::TensorSpec>& in = model_.inputs();
+  const std::vector<int64_t> want{1, kMoveNetSize, kMoveNetSize, 3};
+  if (in.size() != 1 || in[0].type != pose::TensorType::kInt32 || in[0].shape != want)
+    throw Error(ErrorCode::kModel, "'" + model_.path() + "': expected MoveNet-thunder's one int32 [1, 256, 256, 3] "
+                                   "input; re-run scripts/setup.sh to restore the pinned models");
+}
 
- private:
-  pose::GraphModel model_;
-};
-
-// The held-out frames of one person that are scored, in time order, and its training frames.
-struct PersonPlan {
-  int person = 0;
-  std::vector<int> held;   // indices into data.frames
-  std::vector<int> train;
-  int appearance = 0;      // the fixed training frame the appearance comes from
-};
+std::array<Eigen::Vector3f, 17> MoveNet::keypoints(const cv::Mat& bgr) const {
+  cv::Mat square, rgb;
+  cv::resize(bgr, square, cv::Size(kMoveNetSize, kMoveNetSize), 0, 0, cv::INTER_LINEAR);
+  cv::cvtColor(square, rgb, cv::COLOR_BGR2RGB);
+  std::vector<int32_t> input(rgb.data, rgb.data + kMoveNetSize * kMoveNetSize * 3);
+  const std::vector<pose::HostTensor> out =
+      model_.run({pose::HostTensor::from_ints({1, kMoveNetSize, kMoveNetSize, 3}, std::move(input))});
+  if (out.empty() || out[0].floats.size() != 17 * 3)
+    throw Error(ErrorCode::kModel, "'" + model_.path() + "': expected a [1, 1, 17, 3] output (y, x, score)");
+  const std::vector<float>& yxs = out[0].floats;  // normalised to the input's side
+  std::array<Eigen::Vector3f, 17> k;
+  for (int i = 0; i < 17; ++i) k[i] = {yxs[i * 3 + 1] * bgr.cols, yxs[i * 3] * bgr.rows, yxs[i * 3 + 2]};
+  return k;
+}
 
 std::vector<PersonPlan> plan_persons(const PersonDataset& data, int max_frames) {
   std::vector<PersonPlan> plans;
@@ -81,6 +68,55 @@ std::vector<PersonPlan> plan_persons(const PersonDataset& data, int max_frames) 
   return plans;
 }
 
+Predict render_with(const PersonDataset& data, Renderer& renderer, int batch) {
+  return [&data, &renderer, batch, last = -1](const PersonPlan& plan, const std::vector<int>& chunk) mutable {
+    if (plan.person != last) {  // the appearance code, once per person
+      const PersonFrame& a = data.frames[plan.appearance];
+      renderer.set_appearance({a.image}, {a.joints});
+      last = plan.person;
+    }
+    std::vector<BodyKeypoints> poses;
+    for (int h : chunk) poses.push_back(data.frames[h].joints);
+    std::vector<cv::Mat> out;
+    for (const RenderedCrop& r : renderer.render(poses, batch)) out.push_back(composite_over_grey(r.bgr, r.alpha));
+    return out;
+  };
+}
+
+PoseAgreement judge_pose(const MoveNet& movenet, const cv::Mat& composite, const BodyKeypoints& conditioning,
+                         double min_keypoint_score) {
+  return pose_agreement(movenet.keypoints(composite), conditioning, min_keypoint_score);
+}
+
+void accumulate(PoseAgreement& sum, const PoseAgreement& a) {
+  sum.distance_sum += a.distance_sum, sum.detected += a.detected, sum.missed += a.missed;
+}
+
+double pose_error(const PoseAgreement& sum) { return sum.detected > 0 ? sum.distance_sum / sum.detected : kNaN; }
+
+double missed_rate(const PoseAgreement& sum) {
+  const int shared = sum.detected + sum.missed;
+  return shared > 0 ? static_cast<double>(sum.missed) / shared : kNaN;
+}
+
+std::string cell(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
+std::string percent_cell(double fraction) { return std::isfinite(fraction) ? cell(100 * fraction, 1) + " %" : "—"; }
+std::string json_number(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : "null"; }
+std::string json_string(const std::string& s) {
+  std::string out = "\"";
+  for (const char c : s) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
+}  // namespace detail
+
+namespace {
+
+using namespace detail;
+
 // Sums behind one row of scores.
 struct Tally {
   bool image_metrics = true;
@@ -96,9 +132,8 @@ struct Tally {
     s.pairs = pairs;
     const double n = frames > 0 && image_metrics ? frames : kNaN;
     s.psnr = psnr / n, s.ssim = ssim / n, s.l1_masked = l1_masked / n, s.l1 = l1 / n;
-    s.pose_error = pose.detected > 0 ? pose.distance_sum / pose.detected : kNaN;
-    const int shared = pose.detected + pose.missed;
-    s.pose_missed = shared > 0 ? static_cast<double>(pose.missed) / shared : kNaN;
+    s.pose_error = detail::pose_error(pose);
+    s.pose_missed = missed_rate(pose);
     s.flicker = pairs > 0 ? flicker_pred / flicker_truth : kNaN;
     return s;
   }
@@ -119,8 +154,7 @@ void score_frame(Tally& t, Previous& prev, const cv::Mat& pred, const PersonFram
     t.l1_masked += masked_l1(pred, truth, f.mask, o.mask_dilation_px);
     t.l1 += mean_abs_difference(pred, truth);
   }
-  const PoseAgreement a = pose_agreement(movenet.keypoints(pred), f.joints, o.min_keypoint_score);
-  t.pose.distance_sum += a.distance_sum, t.pose.detected += a.detected, t.pose.missed += a.missed;
+  accumulate(t.pose, judge_pose(movenet, pred, f.joints, o.min_keypoint_score));
   if (f.frame == prev.frame + 1) {
     const auto [p, q] = flicker_terms(prev.pred, pred, prev.truth, truth, prev.mask, f.mask);
     if (!std::isnan(p)) t.flicker_pred += p, t.flicker_truth += q, ++t.pairs;
@@ -128,9 +162,6 @@ void score_frame(Tally& t, Previous& prev, const cv::Mat& pred, const PersonFram
   prev = {f.frame, pred, truth, f.mask};
   ++t.frames;
 }
-
-// Predicts the composites of a chunk of held-out frames of `plan`'s person.
-using Predict = std::function<std::vector<cv::Mat>(const PersonPlan& plan, const std::vector<int>& chunk)>;
 
 struct Scorer {
   const PersonDataset& data;
@@ -158,21 +189,6 @@ struct Scorer {
   }
 };
 
-Predict render_with(const PersonDataset& data, Renderer& renderer, int batch) {
-  return [&data, &renderer, batch, last = -1](const PersonPlan& plan, const std::vector<int>& chunk) mutable {
-    if (plan.person != last) {  // the appearance code, once per person
-      const PersonFrame& a = data.frames[plan.appearance];
-      renderer.set_appearance({a.image}, {a.joints});
-      last = plan.person;
-    }
-    std::vector<BodyKeypoints> poses;
-    for (int h : chunk) poses.push_back(data.frames[h].joints);
-    std::vector<cv::Mat> out;
-    for (const RenderedCrop& r : renderer.render(poses, batch)) out.push_back(composite_over_grey(r.bgr, r.alpha));
-    return out;
-  };
-}
-
 Predict nearest_neighbour(const PersonDataset& data) {
   return [&data](const PersonPlan& plan, const std::vector<int>& chunk) {
     std::vector<BodyKeypoints> candidates;
@@ -192,17 +208,6 @@ Predict real_frames(const PersonDataset& data) {
     for (int h : chunk) out.push_back(composite_over_grey(data.frames[h].image, data.frames[h].mask));
     return out;
   };
-}
-
-std::string cell(double v, int digits) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : "—"; }
-std::string json_number(double v) { return std::isfinite(v) ? fmt::format("{:.6g}", v) : "null"; }
-std::string json_string(const std::string& s) {
-  std::string out = "\"";
-  for (const char c : s) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
 }
 
 }  // namespace
@@ -255,12 +260,13 @@ std::string to_markdown(const std::vector<AppearanceScores>& rows) {
   for (const AppearanceScores& r : rows)
     s << "| " << r.method << " | " << r.frames << " | " << cell(r.psnr, 2) << " | " << cell(r.ssim, 4) << " | "
       << cell(r.l1_masked, 4) << " | " << cell(r.l1, 4) << " | " << cell(r.pose_error, 3) << " | "
-      << (std::isfinite(r.pose_missed) ? cell(100 * r.pose_missed, 1) + " %" : "—") << " | " << cell(r.flicker, 2)
+      << percent_cell(r.pose_missed) << " | " << cell(r.flicker, 2)
       << " |\n";
   return s.str();
 }
 
-std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceEvalOptions& o) {
+std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceEvalOptions& o,
+                    const std::vector<SwapScores>& swaps) {
   std::ostringstream s;
   s << "{\"options\": {\"max_frames_per_person\": " << o.max_frames_per_person
     << ", \"mask_dilation_px\": " << o.mask_dilation_px << ", \"min_keypoint_score\": " << json_number(o.min_keypoint_score)
@@ -274,7 +280,9 @@ std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceE
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
       << ", \"flicker\": " << json_number(r.flicker) << "}";
   }
-  s << "]}";
+  s << "]";
+  if (!swaps.empty()) s << ", \"swaps\": " << swaps_json(swaps);
+  s << "}";
   return s.str();
 }
 

@@ -28,10 +28,20 @@
 //                  the same for the truth composites (1 = as steady as the video; > 1 flickers)
 // Per-frame metrics are averaged over frames (PSNR too: the mean of per-frame dB).
 //
+// Swaps (evaluate_swaps), the disentanglement check "appearance of one person, poses of another":
+// for every ordered pair of persons (a, b), a = b included as the reference diagonal, the model
+// renders b's held-out joints with a's appearance (a's middle training frame, as above) and the
+// pose is judged as above against b's joints. Crop coordinates are comparable across persons:
+// every crop is person-centred and scale-normalised. No image metric: there is no truth of a in
+// b's pose. An appearance code that carries a's pose (poor disentanglement) pulls the render away
+// from b's joints: off-diagonal pose errors and misses above the diagonal's.
+//
 // Heavy resources: the models (shared, read-only) and MoveNet-thunder, loaded here from models_dir.
 //
 //   std::vector<AppearanceScores> rows = evaluate_appearance({{"model", model}}, data, {});
 //   std::cout << to_markdown(rows);
+//   cv::Mat grid;
+//   std::cout << to_markdown(evaluate_swaps(model, data, {}, &grid));
 #pragma once
 
 #include <array>
@@ -94,9 +104,46 @@ std::vector<AppearanceScores> evaluate_appearance(const std::vector<EvaluatedMod
                                                   const AppearanceEvalOptions& options,
                                                   const AppearanceEvalProgress& progress = {});
 
+// One ordered pair of persons of evaluate_swaps.
+struct SwapScores {
+  int appearance_person = 0;  // index into PersonDataset::videos: whose look is rendered
+  std::string appearance;     // that person's video file name (no folder)
+  int pose_person = 0;        // whose held-out joints condition the renders
+  std::string pose;           // that person's video file name
+  int frames = 0;             // the pose person's held-out frames rendered
+  double pose_error = 0;      // torso lengths of the pose person's joints (NaN when no keypoint was detected)
+  double pose_missed = 0;     // fraction of the 12 shared keypoints
+};
+
+// Side of a grid cell: the crop size, at least this (small crops are enlarged, nearest neighbour,
+// so the labels fit).
+inline constexpr int kSwapGridMinCell = 96;
+// Renders per appearance person in the grid: at most this many held-out poses, evenly spaced in time.
+inline constexpr int kSwapGridPoses = 6;
+
+// Rows: for each person a with training and held-out frames (in dataset order), for each such
+// person b (the same order, a itself included): b's held-out joints (the first
+// max_frames_per_person in time) rendered with a's appearance. Errors as evaluate_appearance's.
+//
+// grid (if not null): BGR, cells of side c = max(crop size, kSwapGridMinCell), two rows of cells
+// per appearance person a (dataset order) and 1 + K columns, K = min(kSwapGridPoses, the fewest
+// held-out frames scored of a person): the upper row holds a label cell ("look" a, "pose" b) and
+// the real crops of K evenly spaced held-out frames of a's pose person b (their frame index
+// written in the corner); the lower row a's appearance crop, then those K poses rendered with a's
+// appearance (composites over grey). b is the next person after a, cyclically (with two persons
+// the other one; with one person a itself). Each row of renders has its own row of poses because
+// the pose person differs from row to row.
+std::vector<SwapScores> evaluate_swaps(const std::shared_ptr<AppearanceModel>& model, const PersonDataset& data,
+                                       const AppearanceEvalOptions& options, cv::Mat* grid = nullptr,
+                                       const AppearanceEvalProgress& progress = {});
+
 std::string to_markdown(const std::vector<AppearanceScores>& rows);
-// One JSON object: {"options": {...}, "rows": [{"method": ..., ...}]}; NaN as null.
-std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceEvalOptions& options);
+// A table with one row per pair.
+std::string to_markdown(const std::vector<SwapScores>& swaps);
+// One JSON object: {"options": {...}, "rows": [{"method": ..., ...}], "swaps": [{"appearance": ...,
+// ...}]}; "swaps" only when `swaps` is not empty; NaN as null.
+std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceEvalOptions& options,
+                    const std::vector<SwapScores>& swaps = {});
 
 // ---- Pure metrics (for tests; all images the same size) ----
 

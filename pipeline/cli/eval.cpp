@@ -1,11 +1,13 @@
 // `reenact eval behavior --model M --data D [--json]`: the paper's Tables 1-4 on the held-out split
 // (behavior/evaluation.h). Auxiliary networks are trained on the training split on the spot.
-// `reenact eval appearance --model M --data person.npz [--baseline-unet U] [--json]`: the renderer
-// on held-out frames against nearest-neighbour retrieval and the plain U-Net (appearance/evaluation.h).
+// `reenact eval appearance --model M --data person.npz [--baseline-unet U] [--swaps] [--swap-grid G.png]
+// [--json]`: the renderer on held-out frames against nearest-neighbour retrieval and the plain U-Net,
+// and optionally each person's appearance in the other persons' poses (appearance/evaluation.h).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <memory>
 
@@ -15,6 +17,7 @@
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/dataset_input.h"
+#include "pipeline/file_output.h"
 #include "pipeline/progress.h"
 #include "pose/pose_models.h"
 
@@ -46,12 +49,44 @@ int run_eval_behavior(const EvalCliOptions& o, const GlobalOptions& global) {
 
 struct EvalAppearanceCliOptions {
   std::string model, data, baseline_unet;
+  std::string swap_grid;  // PNG path; "" = none
   bool json = false;
+  bool swaps = false;
   appearance::AppearanceEvalOptions options;
 };
 
+// The grid's folder is checked before minutes of work, not after.
+void check_grid_folder(const std::string& path) {
+  const std::filesystem::path dir = std::filesystem::absolute(path).parent_path();
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec))
+    throw Error(ErrorCode::kOutput, "cannot write '" + path + "': folder '" + dir.string() + "' does not exist");
+}
+
+// --swaps: the model with each person's appearance in every person's held-out poses.
+std::vector<appearance::SwapScores> run_swaps(const EvalAppearanceCliOptions& o, const GlobalOptions& global,
+                                              const std::shared_ptr<appearance::AppearanceModel>& model,
+                                              const appearance::PersonDataset& data,
+                                              const appearance::AppearanceEvalOptions& options) {
+  ProgressBar bar("swaps", 0, progress_wanted(global.quiet) && !o.json);
+  cv::Mat grid;
+  std::vector<appearance::SwapScores> swaps = appearance::evaluate_swaps(
+      model, data, options, o.swap_grid.empty() ? nullptr : &grid,
+      [&](const std::string&, int64_t done, int64_t total) {
+        bar.set_total(total);
+        bar.update(done);
+      });
+  bar.finish();
+  if (!o.swap_grid.empty()) {
+    write_png(grid, o.swap_grid);
+    spdlog::info("wrote the swap grid '{}' ({}x{})", o.swap_grid, grid.cols, grid.rows);
+  }
+  return swaps;
+}
+
 int run_eval_appearance(const EvalAppearanceCliOptions& o, const GlobalOptions& global) {
   o.options.validate();  // before anything is loaded
+  if (!o.swap_grid.empty()) check_grid_folder(o.swap_grid);
   std::vector<appearance::EvaluatedModel> models{
       {"model", std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.model))}};
   if (!o.baseline_unet.empty()) {
@@ -71,7 +106,11 @@ int run_eval_appearance(const EvalAppearanceCliOptions& o, const GlobalOptions& 
         bar.update(done);
       });
   bar.finish();
-  std::cout << (o.json ? appearance::to_json(rows, options) + "\n" : appearance::to_markdown(rows));
+  const bool swapped = o.swaps || !o.swap_grid.empty();
+  const std::vector<appearance::SwapScores> swaps =
+      swapped ? run_swaps(o, global, models.front().model, data, options) : std::vector<appearance::SwapScores>{};
+  if (o.json) std::cout << appearance::to_json(rows, options, swaps) << "\n";
+  else std::cout << appearance::to_markdown(rows) << (swapped ? "\n" + appearance::to_markdown(swaps) : "");
   return 0;
 }
 
@@ -87,6 +126,10 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
   a->add_option("--baseline-unet", o->baseline_unet, "Also score this model without appearance branch "
                                                      "(network.appearance_branch: false)")
       ->check(CLI::ExistingFile);
+  a->add_flag("--swaps", o->swaps, "Also render each person's appearance in every person's held-out poses and "
+                                   "score the poses (a second table; JSON key \"swaps\")");
+  a->add_option("--swap-grid", o->swap_grid, "Write a PNG of each appearance in another person's poses, under "
+                                             "that person's real crops (implies --swaps)");
   a->add_flag("--json", o->json, "Print one JSON object instead of the table");
   a->add_option("--max-frames", o->options.max_frames_per_person, "Held-out frames per person, the first in time (0 = all)")
       ->capture_default_str()
@@ -99,8 +142,11 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
   a->footer("Metrics: PSNR (dB), SSIM, L1 in the dilated person mask and on the crop (composites over grey, [0, 1]);\n"
             "pose error = MoveNet-thunder on the render vs the conditioning joints (torso lengths) and its missed\n"
             "keypoints; flicker = frame-to-frame change in the person region / the real video's.\n"
+            "Swaps: person A's appearance in person B's held-out poses, same pose metrics vs B's joints; the\n"
+            "diagonal (A = B) is the reference, pose numbers worse off it mean the appearance carries pose.\n"
             "Example:\n  reenact eval appearance --model aerobics.pt --data aerobics.npz --baseline-unet aerobics_unet.pt "
-            "--max-frames 200");
+            "--max-frames 200\n"
+            "  reenact eval appearance --model fashion.pt --data two_persons.npz --swap-grid swaps.png");
   a->callback([o, &global, &run] { run = [o, &global] { return run_eval_appearance(*o, global); }; });
 }
 

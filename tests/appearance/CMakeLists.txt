@@ -5,6 +5,8 @@ target_link_libraries(test_appearance PRIVATE reenact_appearance reenact_pose re
 target_compile_definitions(test_appearance PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 # Evaluation metrics against hand-computed values, and its error paths.
 target_sources(test_appearance PRIVATE evaluation_test.cpp)
+# Swaps on a real two-person dataset: pairs, frame counts, the grid.
+target_sources(test_appearance PRIVATE swap_evaluation_test.cpp)
 # Stickman, crops, objective, model file, options, perceptual features.
 target_sources(test_appearance PRIVATE appearance_test.cpp)
 # The shipped model (models/appearance/default.pt).
