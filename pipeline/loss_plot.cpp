@@ -34,7 +34,7 @@ void draw_panel(cv::Mat& img, const PlotPanel& p, cv::Rect box) {
   cv::putText(img, number(hi), {box.x + 2, plot.y + 10}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {60, 60, 60}, 1, cv::LINE_AA);
   cv::putText(img, number(lo), {box.x + 2, plot.y + plot.height}, cv::FONT_HERSHEY_SIMPLEX, 0.38, {60, 60, 60}, 1,
               cv::LINE_AA);
-  cv::putText(img, "epoch 1.." + std::to_string(n), {plot.x, plot.y + plot.height + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.38,
+  cv::putText(img, p.x_unit + " " + std::to_string(p.x_step) + ".." + std::to_string(n * p.x_step), {plot.x, plot.y + plot.height + 18}, cv::FONT_HERSHEY_SIMPLEX, 0.38,
               {60, 60, 60}, 1, cv::LINE_AA);
   for (size_t k = 0; k < p.series.size(); ++k) {
     const PlotSeries& s = p.series[k];

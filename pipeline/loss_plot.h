@@ -16,6 +16,8 @@ struct PlotSeries {
 struct PlotPanel {
   std::string title;
   std::vector<PlotSeries> series;  // first drawn solid, second dashed-style in another colour
+  std::string x_unit = "epoch";    // what one point is: value k stands for x_unit k · x_step
+  int x_step = 1;
 };
 
 cv::Mat draw_loss_plot(const std::vector<PlotPanel>& panels, int panel_width = 420, int panel_height = 260);

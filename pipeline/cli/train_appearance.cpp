@@ -57,6 +57,8 @@ void write_logs(const std::vector<StepRecord>& h, const TrainAppearanceOptions& 
                                                {"alpha", column([](const StepRecord& r) { return r.alpha; })}}});
   panels.push_back({"KL (nats) / regressor MSE", {{"KL", column([](const StepRecord& r) { return r.kl; })},
                                                   {"regressor", column([](const StepRecord& r) { return r.regressor; })}}});
+  const int every = h.size() > 1 ? static_cast<int>(h[1].step - h[0].step) : static_cast<int>(h[0].step);
+  for (PlotPanel& p : panels) p.x_unit = "step", p.x_step = std::max(every, 1);
   write_png(draw_loss_plot(panels), o.plot);
 }
 
