@@ -110,12 +110,7 @@ void BehaviorOptions::validate() const {
 }
 
 BehaviorOptions parse_behavior_options(const std::string& yaml_text, const std::string& where) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml_text);
-  } catch (const YAML::Exception& e) {
-    throw Error(ErrorCode::kConfig, where + ": not valid YAML: " + e.what());
-  }
+  const YAML::Node root = io::load_yaml_text(yaml_text, where);
   BehaviorOptions o;
   io::ConfigReader in(root, where);
   if (const YAML::Node n = in.child("network")) {

@@ -39,4 +39,12 @@ YAML::Node load_yaml_file(const std::string& path) {
   }
 }
 
+YAML::Node load_yaml_text(const std::string& text, const std::string& where) {
+  try {
+    return YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw Error(ErrorCode::kConfig, where + ": not valid YAML: " + e.what());
+  }
+}
+
 }  // namespace reenact::io

@@ -47,5 +47,7 @@ class ConfigReader {
 
 // Loads a YAML file; Error(kConfig) naming the file and yaml-cpp's line/column on a syntax error.
 YAML::Node load_yaml_file(const std::string& path);
+// Parses YAML text (a config stored inside a model file); Error(kConfig) naming `where`.
+YAML::Node load_yaml_text(const std::string& text, const std::string& where);
 
 }  // namespace reenact::io

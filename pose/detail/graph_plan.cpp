@@ -42,23 +42,25 @@ std::vector<at::Tensor> GraphPlan::run(const std::vector<at::Tensor>& in) const 
     check_input(inputs[i], in[i], path);
     if (input_slots[i] >= 0) slots[input_slots[i]] = from_tf(in[i].contiguous());
   }
-  std::vector<const Value*> args;
-  for (const Step& step : steps) {
-    args.clear();
-    for (int s : step.inputs) args.push_back(&slots[s]);
-    std::vector<Value> out;
-    try {
-      out = step.op->run(args);
-    } catch (const c10::Error& e) {
-      throw Error(ErrorCode::kModel, "'" + path + "': node '" + step.name + "' (" + step.op_name +
-                                         ") failed: " + e.what_without_backtrace());
-    }
-    for (size_t k = 0; k < step.outputs.size(); ++k) slots[step.outputs[k]] = std::move(out.at(k));
-    for (int s : step.release) slots[s] = Value{};
-  }
+  for (const Step& step : steps) run_step(step, slots);
   std::vector<at::Tensor> result;
   for (int s : output_slots) result.push_back(tf_view(slots[s]).contiguous());
   return result;
+}
+
+std::vector<Value> GraphPlan::run_step(const Step& step, std::vector<Value>& slots) const {
+  std::vector<const Value*> args;
+  for (int s : step.inputs) args.push_back(&slots[s]);
+  std::vector<Value> out;
+  try {
+    out = step.op->run(args);
+  } catch (const c10::Error& e) {
+    throw Error(ErrorCode::kModel, "'" + path + "': node '" + step.name + "' (" + step.op_name +
+                                       ") failed: " + e.what_without_backtrace());
+  }
+  for (size_t k = 0; k < step.outputs.size(); ++k) slots[step.outputs[k]] = out.at(k);  // shared tensors, no copy
+  for (int s : step.release) slots[s] = Value{};
+  return out;
 }
 
 std::vector<at::Tensor> GraphPlan::features(const at::Tensor& input, const std::vector<std::string>& nodes) const {
@@ -87,22 +89,10 @@ std::vector<at::Tensor> GraphPlan::features(const at::Tensor& input, const std::
   std::vector<Value> slots = initial;
   slots[input_slots[0]] = from_tf(input.contiguous());
   std::vector<at::Tensor> result(nodes.size());
-  std::vector<const Value*> args;
   for (int i = 0; i <= last; ++i) {
-    const Step& step = steps[i];
-    args.clear();
-    for (int s : step.inputs) args.push_back(&slots[s]);
-    std::vector<Value> out;
-    try {
-      out = step.op->run(args);
-    } catch (const c10::Error& e) {
-      throw Error(ErrorCode::kModel, "'" + path + "': node '" + step.name + "' (" + step.op_name +
-                                         ") failed: " + e.what_without_backtrace());
-    }
+    const std::vector<Value> out = run_step(steps[i], slots);
     for (size_t k = 0; k < nodes.size(); ++k)
       if (step_of[k] == i) result[k] = nchw_view(out.at(0));
-    for (size_t k = 0; k < step.outputs.size(); ++k) slots[step.outputs[k]] = std::move(out.at(k));
-    for (int s : step.release) slots[s] = Value{};
   }
   return result;
 }

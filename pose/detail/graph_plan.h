@@ -39,6 +39,11 @@ class GraphPlan {
   // layers are fully convolutional). Error(kModel) naming a node the graph does not have.
   // input: [N, H, W, C] float32.
   std::vector<at::Tensor> features(const at::Tensor& input, const std::vector<std::string>& nodes) const;
+
+ private:
+  // Runs one step on `slots`, stores its outputs and releases the slots it read last; returns the
+  // outputs' values. Error(kModel) naming the node if the op fails.
+  std::vector<Value> run_step(const Step& step, std::vector<Value>& slots) const;
 };
 
 std::unique_ptr<GraphPlan> load_graph_plan(const std::string& model_json);
