@@ -19,6 +19,7 @@ add_library(reenact_pipeline
   cli/appearance.cpp
   cli/train_appearance.cpp
   cli/appearance_render.cpp
+  clean_plate.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pipeline

@@ -1,0 +1,54 @@
+// The clean plate on a real frame: a "person" (a noise patch with its mask) moving across the
+// walk clip's background is removed where any frame shows the background, and a spot it covers
+// in every frame is reported as a hole and inpainted.
+#include <gtest/gtest.h>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "io/error.h"
+#include "io/video_reader.h"
+#include "pipeline/clean_plate.h"
+#include "tests/support/test_support.h"
+
+namespace reenact::pipeline {
+namespace {
+
+TEST(CleanPlate, RemovesAMovingPersonAndInpaintsWhatIsNeverSeen) {
+  io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
+  io::Frame f;
+  ASSERT_TRUE(reader.read(f));  // frame 0: the walker has not come in yet
+  cv::Mat background;
+  cv::resize(f.bgr, background, cv::Size(320, 180), 0, 0, cv::INTER_AREA);
+  std::vector<cv::Mat> frames, masks;
+  cv::RNG rng(7);
+  for (int i = 0; i < 8; ++i) {
+    cv::Mat frame = background.clone(), mask = cv::Mat::zeros(background.size(), CV_8U);
+    const cv::Rect person(20 + 30 * i, 40, 40, 100);
+    cv::Mat patch = frame(person);
+    rng.fill(patch, cv::RNG::UNIFORM, 0, 255);
+    mask(person).setTo(255);
+    cv::rectangle(frame, cv::Rect(150, 150, 10, 10), cv::Scalar(0, 0, 255), cv::FILLED);  // always covered
+    cv::rectangle(mask, cv::Rect(150, 150, 10, 10), cv::Scalar(255), cv::FILLED);
+    frames.push_back(frame), masks.push_back(mask);
+  }
+  CleanPlateOptions o;
+  o.mask_dilation_px = 2;
+  const CleanPlate plate = build_clean_plate(frames, masks, o);
+  // Where the person came by, the background is back exactly (the median of untouched samples).
+  const cv::Rect walked(30, 50, 200, 80);
+  EXPECT_EQ(cv::norm(plate.bgr(walked), background(walked), cv::NORM_INF), 0);
+  // The always-covered spot (with its dilation) is a hole: inpainted from its surroundings, not red.
+  // (10 x 10, grown by a 5 x 5 disk: 14 x 14 less the disk's 8 missing corner pixels)
+  EXPECT_NEAR(plate.hole_fraction, (14.0 * 14 - 8) / (320 * 180), 1e-9);
+  EXPECT_EQ(cv::countNonZero(plate.holes(cv::Rect(148, 148, 14, 14))), 14 * 14 - 8);
+  const cv::Vec3b centre = plate.bgr.at<cv::Vec3b>(155, 155);
+  EXPECT_LT(centre[2], 200);
+  EXPECT_LT(cv::norm(cv::mean(plate.bgr(cv::Rect(150, 150, 10, 10))) - cv::mean(background(cv::Rect(140, 140, 30, 30)))), 40);
+  // Bad input: masks that do not match.
+  masks[3] = cv::Mat::zeros(10, 10, CV_8U);
+  EXPECT_THROW(build_clean_plate(frames, masks, o), Error);
+}
+
+}  // namespace
+}  // namespace reenact::pipeline
