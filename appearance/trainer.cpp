@@ -311,12 +311,13 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     acc.alpha += L.alpha.item<double>(), acc.kl += kl, acc.regressor += L.regressor.item<double>(), ++acc_n;
     if (callbacks.progress) callbacks.progress(step, t.steps);
     const bool last = step == t.steps;
-    if (step % settings.record_every == 0 || last) {
+    const bool evaluate = t.eval_every > 0 && (step % t.eval_every == 0 || last);
+    if (step % settings.record_every == 0 || last || evaluate) {
       StepRecord r;
       r.step = step, r.lr = lr, r.gamma_kl = model.gamma_kl, r.seconds = seconds_before + elapsed_s();
       r.loss = acc.loss / acc_n, r.l1 = acc.l1 / acc_n, r.perceptual = acc.perceptual / acc_n;
       r.alpha = acc.alpha / acc_n, r.kl = acc.kl / acc_n, r.regressor = acc.regressor / acc_n;
-      if (t.eval_every > 0 && (step % t.eval_every == 0 || last)) r.test_l1 = held_out_l1(model, data, 48);
+      if (evaluate) r.test_l1 = held_out_l1(model, data, 48);
       history.push_back(r);
       acc = StepRecord{}, acc_n = 0;
       if (callbacks.record) callbacks.record(history);

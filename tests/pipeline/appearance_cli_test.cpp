@@ -96,7 +96,10 @@ TEST(AppearanceCli, TrainsResumesFineTunesRendersAndEvaluates) {
   const auto before = csv_column(tmp.file("untrained.csv"), "test_l1");
   const auto after = csv_column(tmp.file("whole.csv"), "test_l1");
   ASSERT_FALSE(before.empty());
-  ASSERT_EQ(after.size(), 2u);  // records at steps 25 and 40 (the last one evaluated)
+  // Records every 25 steps and at every evaluation (eval_every 10): steps 10, 20, 25, 30, 40.
+  EXPECT_EQ(csv_column(tmp.file("whole.csv"), "step"), (std::vector<std::string>{"10", "20", "25", "30", "40"}));
+  ASSERT_EQ(after.size(), 5u);
+  EXPECT_EQ(after[2], "-1");  // step 25: not an evaluation
   EXPECT_LT(std::stod(after.back()), 0.8 * std::stod(before.back()));
   EXPECT_FALSE(fs::exists(tmp.file("split.pt.ckpt")));  // removed when training completed
   EXPECT_EQ(csv_column(tmp.file("split.csv"), "loss"), csv_column(tmp.file("whole.csv"), "loss"));
@@ -108,7 +111,7 @@ TEST(AppearanceCli, TrainsResumesFineTunesRendersAndEvaluates) {
                          shell_quote(tmp.file("d32.npz")) + " --steps 25 -o " + shell_quote(tmp.file("tuned.pt")));
   ASSERT_EQ(tuned.exit_code, 0) << tuned.err;
   const auto tuned_l1 = csv_column(tmp.file("tuned.csv"), "l1"), fresh_l1 = csv_column(tmp.file("whole.csv"), "l1");
-  ASSERT_EQ(tuned_l1.size(), 1u);
+  ASSERT_EQ(tuned_l1.size(), 3u);  // steps 10, 20, 25; the first covers the same 10 steps as the fresh run's
   EXPECT_LT(std::stod(tuned_l1[0]), std::stod(fresh_l1[0]));
 
   // Rendering: crops and alphas in a folder, and pasted into the appearance video's frame size.
