@@ -17,6 +17,8 @@ Renderer::Renderer(std::shared_ptr<AppearanceModel> model) : model_(std::move(mo
 Renderer::~Renderer() = default;
 int Renderer::resolution() const { return model_->resolution(); }
 
+const StickmanOptions& Renderer::stickman_options() const { return model_->options.stickman; }
+
 void Renderer::set_appearance(const std::vector<cv::Mat>& crops, const std::vector<BodyKeypoints>& joints) {
   if (crops.empty() || crops.size() != joints.size())
     throw Error(ErrorCode::kInput, "set_appearance: give one or more crops, each with its joints");

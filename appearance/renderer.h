@@ -31,6 +31,7 @@ class Renderer {
   explicit Renderer(std::shared_ptr<AppearanceModel> model);
   ~Renderer();
   int resolution() const;
+  const StickmanOptions& stickman_options() const;  // how the model's shape input is drawn
   // crops: CV_8UC3 S x S; joints in crop px. Error(kModel) for crops of another size.
   void set_appearance(const std::vector<cv::Mat>& crops, const std::vector<BodyKeypoints>& joints);
   std::vector<RenderedCrop> render(const std::vector<BodyKeypoints>& poses, int batch = 8);

@@ -10,6 +10,7 @@ const char* to_string(ErrorCode code) {
     case ErrorCode::kModel: return "model";
     case ErrorCode::kNoPerson: return "no-person";
     case ErrorCode::kOutput: return "output";
+    case ErrorCode::kInterrupted: return "interrupted";
     case ErrorCode::kInternal: return "internal";
   }
   return "unknown";

@@ -20,6 +20,12 @@ add_library(reenact_pipeline
   cli/train_appearance.cpp
   cli/appearance_render.cpp
   clean_plate.cpp
+  interrupt.cpp
+  transfer/tracked_video.cpp
+  transfer/reenactment_video.cpp
+  transfer/appearance_fit.cpp
+  transfer/debug_viewer.cpp
+  cli/transfer.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pipeline

@@ -16,6 +16,7 @@ extern "C" {
 
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/interrupt.h"
 #include "pipeline/process_settings.h"
 
 namespace {
@@ -59,7 +60,9 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", global.quiet, "No progress bar; warnings and errors only");
   app.set_version_flag("--version", version_text);
   app.footer("Run 'reenact <command> --help' for a command's options.\n"
-             "Exit codes: 0 ok, 2 usage, 3 input, 4 config, 5 model, 6 no person, 7 output, 70 internal.");
+             "Exit codes: 0 ok, 2 usage, 3 input, 4 config, 5 model, 6 no person, 7 output, 70 internal, 130 interrupted.");
+  reenact::pipeline::add_transfer(app, global, run);
+  reenact::pipeline::add_sample(app, global, run);
   reenact::pipeline::add_info(app, global, run);
   reenact::pipeline::add_frames(app, global, run);
   reenact::pipeline::add_motion(app, global, run);
@@ -83,6 +86,7 @@ int main(int argc, char** argv) {
   try {
     setup_logging(global);
     reenact::pipeline::apply_process_settings(global.threads);
+    reenact::pipeline::install_interrupt_handler();
     return run();
   } catch (const Error& e) {
     std::cerr << "reenact: error: " << e.what() << "\n";

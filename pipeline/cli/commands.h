@@ -31,5 +31,7 @@ void add_eval(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_train(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_train_appearance(CLI::App& train, const GlobalOptions& global, Run& run);  // under `train`
 void add_appearance(CLI::App& app, const GlobalOptions& global, Run& run);
+void add_transfer(CLI::App& app, const GlobalOptions& global, Run& run);
+void add_sample(CLI::App& app, const GlobalOptions& global, Run& run);
 
 }  // namespace reenact::pipeline

@@ -1,0 +1,512 @@
+// `reenact transfer SOURCE TARGET -o OUT.mp4` and `reenact sample TARGET -o OUT.mp4 -n K`: the
+// user's main job end to end. Stages, each with its progress bar and timing:
+//   1. pose tracks of both videos (cached by content + settings; the target's with its clean plate)
+//   2. behavior: the source's behavior from the target's posture at --at (transfer), or new
+//      behaviors from the flow or prior (sample)
+//   3. the 3D result projected with the target's camera, at the target's (or --fps) frame rate
+//   4. the target's appearance model: --appearance-model, or the shipped model fine-tuned on the
+//      target for --fit-appearance minutes (cached)
+//   5. rendered and composited over the clean plate; 6. encoded (H.264, audio copied)
+// --debug DIR writes every frame's panels and a viewer (pipeline/transfer/debug_viewer.h).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+
+#include <opencv2/imgproc.hpp>
+
+#include "appearance/appearance_model.h"
+#include "behavior/reenactment.h"
+#include "io/error.h"
+#include "io/video_info.h"
+#include "io/video_writer.h"
+#include "pipeline/cli/commands.h"
+#include "pipeline/interrupt.h"
+#include "pipeline/process_settings.h"
+#include "pipeline/progress.h"
+#include "pipeline/transfer/appearance_fit.h"
+#include "pipeline/transfer/debug_viewer.h"
+#include "pipeline/transfer/reenactment_video.h"
+#include "pipeline/transfer/tracked_video.h"
+
+namespace reenact::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using Clock = std::chrono::steady_clock;
+
+struct ReenactCliOptions {
+  std::string source, target, out, at, debug, audio = "auto", from = "flow";
+  std::string behavior_model = behavior::default_model_path();
+  std::string appearance_model, base_appearance_model, pose_model = "full", pose_config, models_dir;
+  double fit_minutes = 10, fps = 0;
+  int crf = 18, count = 1, windows = 1, batch = 8;
+  uint64_t seed = 0;
+  bool no_cache = false, side_by_side = false, json = false, check_pose = false;
+};
+
+// Seconds per stage, in order.
+class Timings {
+ public:
+  void add(const std::string& stage, Clock::time_point since) {
+    const double s = std::chrono::duration<double>(Clock::now() - since).count();
+    stages_.emplace_back(stage, s);
+  }
+  json to_json() const {
+    json j = json::object();
+    for (const auto& [k, v] : stages_) j[k] = std::round(v * 100) / 100;
+    return j;
+  }
+  double total() const {
+    double t = 0;
+    for (const auto& s : stages_) t += s.second;
+    return t;
+  }
+
+ private:
+  std::vector<std::pair<std::string, double>> stages_;
+};
+
+// Bad output paths fail before minutes of work.
+void check_output(const std::string& out) {
+  const fs::path p = fs::absolute(out);
+  const std::string ext = p.extension().string();
+  if (ext != ".mp4" && ext != ".mov" && ext != ".mkv")
+    throw Error(ErrorCode::kUsage, "-o '" + out + "': give a video file name ending in .mp4, .mov or .mkv");
+  if (!fs::is_directory(p.parent_path()))
+    throw Error(ErrorCode::kOutput, "cannot write '" + out + "': folder '" + p.parent_path().string() + "' does not exist");
+  if (::access(p.parent_path().c_str(), W_OK) != 0)
+    throw Error(ErrorCode::kOutput, "cannot write '" + out + "': folder '" + p.parent_path().string() + "' is not writable");
+}
+
+TrackedVideo track(const ReenactCliOptions& o, const GlobalOptions& g, const std::string& video, const std::string& what,
+                   bool plate, Timings& timings) {
+  TrackingRequest r;
+  r.config_path = o.pose_config;
+  r.landmark_model = o.pose_model;
+  r.models_dir = o.models_dir;
+  r.clean_plate = plate;
+  r.use_cache = !o.no_cache;
+  r.what = what;
+  const auto t0 = Clock::now();
+  ProgressBar bar(what + " pose", io::probe_video(video).frame_count, progress_wanted(g.quiet));
+  TrackedVideo v = track_video(video, r, [&bar](int64_t done, int64_t) { bar.update(done); });
+  bar.finish();
+  timings.add(what + "_pose", t0);
+  if (!v.from_cache)
+    spdlog::info("{} '{}': a pose on {} of {} frames", what, video,
+                 std::count_if(v.joints.begin(), v.joints.end(), [](const auto& j) { return j.has_value(); }),
+                 v.joints.size());
+  return v;
+}
+
+// --at: "120" is a frame, "4.5" or "4.5s" seconds; default: the first frame with a whole person.
+int64_t start_frame(const std::string& at, const TrackedVideo& target) {
+  if (target.joints.empty() || std::none_of(target.joints.begin(), target.joints.end(), [](const auto& j) { return j.has_value(); }))
+    throw Error(ErrorCode::kNoPerson, "the target video '" + target.video + "' has no frame with a pose");
+  int64_t frame = -1;
+  if (at.empty()) {
+    frame = first_confident_frame(target);
+    if (frame < 0)
+      throw Error(ErrorCode::kNoPerson, "no frame of the target '" + target.video + "' shows the whole person "
+                                        "confidently; choose the start posture with --at FRAME");
+    return frame;
+  }
+  const bool seconds = at.find_first_of(".s") != std::string::npos;
+  try {
+    size_t used = 0;
+    const double v = std::stod(at, &used);
+    if (used != at.size() - (at.back() == 's' ? 1 : 0) || v < 0) throw std::invalid_argument(at);
+    frame = seconds ? static_cast<int64_t>(std::lround(v * target.fps)) : static_cast<int64_t>(v);
+  } catch (const std::exception&) {
+    throw Error(ErrorCode::kUsage, "--at '" + at + "': give a frame number (120) or seconds (4.5s)");
+  }
+  if (frame >= static_cast<int64_t>(target.joints.size()))
+    throw Error(ErrorCode::kInput, "--at " + at + ": the target '" + target.video + "' has " +
+                                       std::to_string(target.joints.size()) + " frames");
+  if (!target.joints[frame])
+    throw Error(ErrorCode::kNoPerson, "--at " + at + ": no person found on frame " + std::to_string(frame) +
+                                          " of the target '" + target.video + "'");
+  return frame;
+}
+
+std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o, const GlobalOptions& g,
+                                                     const TrackedVideo& target, int64_t at, Timings& timings, json& info) {
+  const auto t0 = Clock::now();
+  std::shared_ptr<appearance::AppearanceModel> model;
+  if (!o.appearance_model.empty()) {
+    model = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.appearance_model));
+    info = {{"model", o.appearance_model}, {"fitted", false}};
+  } else {
+    AppearanceFitRequest r;
+    r.video = target.video;
+    r.base_model = o.base_appearance_model.empty() ? appearance::default_appearance_model_path() : o.base_appearance_model;
+    r.models_dir = o.models_dir;
+    r.minutes = o.fit_minutes;
+    r.use_cache = !o.no_cache;
+    std::unique_ptr<ProgressBar> bar;
+    FitCallbacks cb;
+    cb.dataset = [&](int64_t done, int64_t total) {
+      if (!bar) bar = std::make_unique<ProgressBar>("appearance data", total, progress_wanted(g.quiet));
+      bar->update(done);
+    };
+    int64_t last = 0;
+    cb.train = [&](int64_t step, int64_t total) {
+      if (step < last || !bar || last == 0) {
+        if (bar) bar->finish();
+        bar = std::make_unique<ProgressBar>("fit appearance", total, progress_wanted(g.quiet));
+      }
+      last = step;
+      bar->update(step);
+    };
+    FittedAppearance f = fit_appearance(r, cb);
+    if (bar) bar->finish();
+    info = {{"model", f.path.empty() ? r.base_model + " (fine-tuned, not cached)" : f.path}, {"fitted", true},
+            {"base_model", r.base_model}, {"from_cache", f.from_cache}, {"steps", f.steps},
+            {"fit_minutes", o.fit_minutes}};
+    if (f.held_out_l1 >= 0) info["held_out_l1"] = f.held_out_l1;
+    model = std::make_shared<appearance::AppearanceModel>(std::move(f.model));
+  }
+  model->eval();
+  auto renderer = std::make_shared<appearance::Renderer>(model);
+  const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
+  renderer->set_appearance({ref.crop}, {ref.joints});
+  timings.add("appearance", t0);
+  return renderer;
+}
+
+io::Rational output_rate(const ReenactCliOptions& o, const std::string& target) {
+  if (o.fps > 0) return {static_cast<int64_t>(std::lround(o.fps * 1000)), 1000};
+  return io::probe_video(target).fps;
+}
+
+std::string audio_file(const ReenactCliOptions& o) {
+  if (o.audio == "none") return "";
+  const std::string file = o.audio == "target" ? o.target : o.audio == "source" ? o.source : "";
+  if (o.audio == "auto") return !o.source.empty() && io::probe_video(o.source).has_audio ? o.source : "";
+  if (file.empty()) throw Error(ErrorCode::kUsage, "--audio source: 'reenact sample' has no source; use target or none");
+  if (!io::probe_video(file).has_audio)
+    throw Error(ErrorCode::kInput, "--audio " + o.audio + ": '" + file + "' has no audio stream; use --audio none");
+  return file;
+}
+
+// K renders in one picture: ceil(sqrt K) columns, each cell the frame scaled by 1 / columns.
+cv::Mat grid(const std::vector<cv::Mat>& cells) {
+  if (cells.size() == 1) return cells.front();
+  const int cols = static_cast<int>(std::ceil(std::sqrt(double(cells.size()))));
+  const int rows = static_cast<int>((cells.size() + cols - 1) / cols);
+  const int w = cells[0].cols / cols / 2 * 2, h = cells[0].rows / cols / 2 * 2;
+  cv::Mat out(rows * h, cols * w, CV_8UC3, cv::Scalar::all(0));
+  for (size_t k = 0; k < cells.size(); ++k)
+    cv::resize(cells[k], out(cv::Rect(static_cast<int>(k % cols) * w, static_cast<int>(k / cols) * h, w, h)), {w, h}, 0,
+               0, cv::INTER_AREA);
+  return out;
+}
+
+// Behavior codes of both sequences per window and their distance d_β (paper §4: how well the
+// result carries the source's behavior), and the output frames each window covers.
+json behavior_windows(behavior::BehaviorModel& model, const PoseSequence* source, const PoseSequence& result,
+                      double fps_out) {
+  json windows = json::array();
+  const std::vector<behavior::BehaviorCode> out = behavior::encode(model, result);
+  std::vector<behavior::BehaviorCode> src;
+  if (source) src = behavior::encode(model, behavior::prepare_sequence(model, *source, "source"));
+  for (size_t k = 0; k < out.size(); ++k) {
+    const double first = out[k].start_frame / model.fps, end = first + model.seq_len() / model.fps;
+    json w = {{"index", k}, {"first_output_frame", std::lround(first * fps_out)},
+              {"end_output_frame", std::lround(end * fps_out)}, {"result_mu", out[k].mu}, {"d_beta", nullptr}};
+    if (k < src.size()) {
+      double d = 0;
+      for (size_t i = 0; i < out[k].mu.size(); ++i) d += std::pow(out[k].mu[i] - src[k].mu[i], 2);
+      w["d_beta"] = std::sqrt(d);
+      w["source_mu"] = src[k].mu;
+    }
+    windows.push_back(w);
+  }
+  return windows;
+}
+
+struct RenderJob {
+  const ReenactCliOptions& o;
+  const GlobalOptions& g;
+  const TrackedVideo* source = nullptr;  // transfer only
+  const TrackedVideo& target;
+  int64_t at = 0;
+  std::vector<ProjectedMotion> motions;  // one per sample (transfer: one)
+  std::shared_ptr<appearance::Renderer> renderer;
+};
+
+// Renders, composites and encodes; writes the debug panels. Returns the output's size.
+cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional<DebugWriter>& debug) {
+  const auto t0 = Clock::now();
+  const ReenactCliOptions& o = job.o;
+  const io::Rational rate = output_rate(o, job.target.video);
+  const double fps_out = rate.value();
+  std::vector<Compositor> comps;
+  for (const ProjectedMotion& m : job.motions) comps.emplace_back(job.renderer, job.target.plate, m.joints, fps_out);
+  const int64_t T = comps.front().frames();
+  std::optional<FrameCursor> source_frames, target_frames;
+  if (job.source && (o.side_by_side || debug)) source_frames.emplace(job.source->video);
+  if (o.side_by_side) target_frames.emplace(job.target.video, job.at);
+  io::WriterOptions w;
+  w.fps = rate;
+  w.crf = o.crf;
+  w.audio_from = audio_file(o);
+  std::optional<io::VideoWriter> writer;
+  cv::Size size;
+  ProgressBar bar("render", T, progress_wanted(job.g.quiet));
+  for (int64_t first = 0; first < T; first += o.batch) {
+    std::vector<std::vector<ComposedFrame>> batch;
+    for (Compositor& c : comps) batch.push_back(c.compose(first, o.batch));
+    for (size_t i = 0; i < batch.front().size(); ++i) {
+      throw_if_interrupted();
+      const int64_t t = first + static_cast<int64_t>(i);
+      std::vector<cv::Mat> cells;
+      for (const auto& b : batch) cells.push_back(b[i].frame);
+      cv::Mat result = grid(cells);
+      const double time_s = t / fps_out;
+      int64_t src_index = 0;
+      cv::Mat src;
+      if (source_frames) {
+        src_index = std::lround(time_s * job.source->fps);
+        src = source_frames->at(src_index);
+      }
+      cv::Mat frame = result;
+      if (o.side_by_side) {
+        std::vector<std::pair<std::string, cv::Mat>> panels;
+        if (!src.empty()) panels.emplace_back("source", src);
+        panels.emplace_back("target", target_frames->at(job.at + std::lround(time_s * job.target.fps)));
+        panels.emplace_back(job.source ? "result" : "samples", result);
+        frame = side_by_side(panels, std::min(result.rows, 480) / 2 * 2);
+      }
+      if (!writer) {
+        size = frame.size();
+        writer.emplace(o.out, frame.cols, frame.rows, w);
+      }
+      writer->write(frame);
+      if (debug) {
+        const ComposedFrame& c = batch.front()[i];
+        DebugFrame d;
+        std::optional<appearance::BodyKeypoints> sj;
+        if (job.source && src_index < static_cast<int64_t>(job.source->joints.size())) sj = job.source->joints[src_index];
+        d.source_joints = sj;
+        if (!src.empty()) d.source = sj ? draw_skeleton(src, *sj, {0, 200, 255}, std::max(2, src.rows / 240)) : src;
+        cv::Mat dim = job.target.plate * 0.5;
+        d.skeleton = draw_skeleton(dim, job.motions.front().joints[t], {80, 255, 80}, std::max(2, dim.rows / 240));
+        d.stickman = c.stickman;
+        d.crop = c.crop.bgr;
+        d.alpha = c.crop.alpha;
+        d.composite = c.frame;
+        d.result_joints = job.motions.front().joints[t];
+        debug->add(d);
+      }
+      bar.update(t + 1);
+    }
+  }
+  bar.finish();
+  writer->close();
+  timings.add("render_encode", t0);
+  return size;
+}
+
+json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int64_t at, const cv::Size& size,
+                    int64_t frames, double fps_out) {
+  return {{"output", o.out},
+          {"frames", frames},
+          {"fps", fps_out},
+          {"width", size.width},
+          {"height", size.height},
+          {"duration_s", frames / fps_out},
+          {"start_frame", at},
+          {"target", {{"video", target.video}, {"frames", target.joints.size()}, {"fps", target.fps},
+                      {"cached", target.from_cache}, {"plate_hole_fraction", target.plate_hole_fraction}}},
+          {"behavior_model", o.behavior_model}};
+}
+
+void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary, const Timings& timings,
+                const std::vector<ProjectedMotion>& motions, std::optional<DebugWriter>& debug, Clock::time_point t0) {
+  if (o.check_pose) {
+    ProgressBar bar("check pose", motions.front().poses.frames, progress_wanted(g.quiet));
+    const PoseConsistency c =
+        pose_consistency(o.out, motions.front().joints, o.models_dir, [&bar](int64_t d, int64_t) { bar.update(d); });
+    bar.finish();
+    summary["pose_consistency"] = {{"error_torso", c.error}, {"frozen_baseline_torso", c.frozen},
+                                   {"found_fraction", c.found_fraction}, {"frames", c.frames}};
+    spdlog::info("pose consistency: re-detected joints {:.3f} torso lengths from the rendered poses (a still person: "
+                 "{:.3f}), a person found on {:.0f} % of frames", c.error, c.frozen, 100 * c.found_fraction);
+  }
+  summary["seconds"] = timings.to_json();
+  const double total = std::chrono::duration<double>(Clock::now() - t0).count();
+  summary["seconds"]["total"] = std::round(total * 100) / 100;
+  summary["realtime_factor"] = total / std::max(summary["duration_s"].get<double>(), 1e-9);
+  summary["frames_leaving_picture"] = motions.front().frames_leaving;
+  summary["alignment_scale"] = motions.front().scale;
+  if (debug) {
+    json run = summary;
+    run["settings"] = {{"pose_model", o.pose_model}, {"pose_config", o.pose_config}, {"crf", o.crf},
+                       {"fit_minutes", o.fit_minutes}, {"no_cache", o.no_cache}, {"side_by_side", o.side_by_side}};
+    run["versions"] = {{"reenact", "0.1.0"}, {"blas", loaded_blas()}};
+    debug->finish(run);
+    spdlog::info("debug frames and viewer: '{}'", (fs::path(o.debug) / "index.html").string());
+  }
+  if (o.json) {
+    json out = summary;
+    for (json& w : out["windows"]) w.erase("result_mu"), w.erase("source_mu");  // the codes are in run.json
+    std::cout << out.dump(2) << "\n";
+  }
+  spdlog::info("wrote '{}': {} frames at {:.2f} fps, {}x{} ({:.1f} s of work, {:.1f}x the video's duration)", o.out,
+               summary["frames"].get<int64_t>(), summary["fps"].get<double>(), summary["width"].get<int>(),
+               summary["height"].get<int>(), total, summary["realtime_factor"].get<double>());
+}
+
+int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
+  const auto t0 = Clock::now();
+  check_output(o.out);
+  if (o.check_pose && o.side_by_side)
+    throw Error(ErrorCode::kUsage, "--check-pose measures the plain output; leave out --side-by-side");
+  for (const auto& [what, file] : {std::pair{"source", o.source}, {"target", o.target}})
+    if (!fs::is_regular_file(file)) throw Error(ErrorCode::kInput, std::string("the ") + what + " video '" + file + "' does not exist");
+  behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
+  if (!o.appearance_model.empty()) (void)appearance::load_appearance_model(o.appearance_model);  // fail early
+  std::optional<DebugWriter> debug;
+  if (!o.debug.empty()) debug.emplace(o.debug);
+  audio_file(o);
+  warn_if_busy();
+  Timings timings;
+  const TrackedVideo source = track(o, g, o.source, "source", false, timings);
+  const TrackedVideo target = track(o, g, o.target, "target", true, timings);
+  const int64_t at = start_frame(o.at, target);
+  spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
+
+  auto t1 = Clock::now();
+  const PoseSequence result = behavior::transfer(model, source.body, target.body, at);
+  const double fps_out = output_rate(o, o.target).value();
+  const json windows = behavior_windows(model, &source.body, result, fps_out);
+  std::vector<ProjectedMotion> motions{project_into(result, target, at, fps_out)};
+  timings.add("behavior", t1);
+
+  json appearance_info;
+  RenderJob job{o, g, &source, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info)};
+  if (debug) debug->set_sizes(source.width, source.height, target.width, target.height);
+  const cv::Size size = render_and_encode(job, timings, debug);
+  json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
+  summary["source"] = {{"video", source.video}, {"frames", source.joints.size()}, {"fps", source.fps},
+                       {"cached", source.from_cache}};
+  summary["windows"] = windows;
+  summary["appearance"] = appearance_info;
+  finish_run(o, g, summary, timings, motions, debug, t0);
+  return 0;
+}
+
+int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
+  const auto t0 = Clock::now();
+  check_output(o.out);
+  if (o.check_pose && (o.side_by_side || o.count > 1))
+    throw Error(ErrorCode::kUsage, "--check-pose measures one plain sample; use -n 1 without --side-by-side");
+  if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
+  behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
+  if (o.from == "flow" && !model.has_flow())
+    throw Error(ErrorCode::kModel, "'" + o.behavior_model + "' has no normalizing flow; use --from prior, or a model "
+                                   "trained with 'reenact train flow'");
+  if (!o.appearance_model.empty()) (void)appearance::load_appearance_model(o.appearance_model);
+  std::optional<DebugWriter> debug;
+  if (!o.debug.empty()) debug.emplace(o.debug);
+  audio_file(o);
+  warn_if_busy();
+  Timings timings;
+  const TrackedVideo target = track(o, g, o.target, "target", true, timings);
+  const int64_t at = start_frame(o.at, target);
+  spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
+  auto t1 = Clock::now();
+  const auto from = o.from == "prior" ? behavior::SampleFrom::kPrior : behavior::SampleFrom::kFlow;
+  const std::vector<PoseSequence> samples = behavior::sample(model, target.body, at, o.count, from, o.seed, o.windows);
+  const double fps_out = output_rate(o, o.target).value();
+  std::vector<ProjectedMotion> motions;
+  for (const PoseSequence& s : samples) motions.push_back(project_into(s, target, at, fps_out));
+  const json windows = behavior_windows(model, nullptr, samples.front(), fps_out);
+  timings.add("behavior", t1);
+  json appearance_info;
+  RenderJob job{o, g, nullptr, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info)};
+  if (debug) debug->set_sizes(target.width, target.height, target.width, target.height);
+  const cv::Size size = render_and_encode(job, timings, debug);
+  json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
+  summary["samples"] = o.count;
+  summary["from"] = o.from;
+  summary["seed"] = o.seed;
+  summary["windows"] = windows;
+  summary["appearance"] = appearance_info;
+  finish_run(o, g, summary, timings, motions, debug, t0);
+  return 0;
+}
+
+// Options transfer and sample share.
+void add_common(CLI::App* c, ReenactCliOptions& o) {
+  c->add_option("-o,--out", o.out, "Output video (.mp4, .mov, .mkv), written atomically")->required();
+  c->add_option("--at", o.at, "Start posture: a target frame (120) or time (4.5s); default: the first frame with a "
+                              "confident whole-body pose");
+  c->add_option("--behavior-model", o.behavior_model, "Behavior model (default: the shipped one)")->capture_default_str();
+  c->add_option("--appearance-model", o.appearance_model, "Appearance model of the target person (.pt); default: the "
+                                                          "shipped model fine-tuned on the target (--fit-appearance)");
+  c->add_option("--fit-appearance", o.fit_minutes, "Minutes of fine-tuning the shipped appearance model on the target "
+                                                    "when no --appearance-model is given (cached per target)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.1, 600.0));
+  c->add_option("--base-appearance-model", o.base_appearance_model, "Model the fine-tuning starts from (default: the "
+                                                                    "shipped one)");
+  c->add_flag("--no-cache", o.no_cache, "Neither read nor write the cache ($XDG_CACHE_HOME/reenact)");
+  c->add_option("--fps", o.fps, "Output frame rate (default: the target's)")->check(CLI::PositiveNumber);
+  c->add_option("--crf", o.crf, "x264 quality, 0 (lossless) .. 51")->capture_default_str()->check(CLI::Range(0, 51));
+  c->add_option("--audio", o.audio, "Audio of the output: auto (the source's, if it has audio), source, target, none")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "source", "target", "none"}));
+  c->add_flag("--side-by-side", o.side_by_side, "Write source | target | result panels, labelled");
+  c->add_flag("--json", o.json, "Print a JSON summary on stdout (frames, timings per stage, d_beta per window)");
+  c->add_option("--debug", o.debug, "Folder for frame-by-frame debugging: panels per frame, run.json, index.html");
+  c->add_flag("--check-pose", o.check_pose, "Re-detect the pose in the output and report how well it follows the "
+                                            "rendered poses (in the JSON summary)");
+  c->add_option("--pose-model", o.pose_model, "BlazePose landmark model: lite, full, heavy")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"lite", "full", "heavy"}));
+  c->add_option("--pose-config", o.pose_config, "Pose settings (YAML, configs/pose/default.yaml)")->check(CLI::ExistingFile);
+  c->add_option("--models", o.models_dir, "Folder of the pose models");
+}
+
+}  // namespace
+
+void add_transfer(CLI::App& app, const GlobalOptions& global, Run& run) {
+  auto o = std::make_shared<ReenactCliOptions>();
+  CLI::App* t = app.add_subcommand("transfer", "Make the person of TARGET perform the behavior of SOURCE, rendered "
+                                               "in the target's scene");
+  t->add_option("source", o->source, "Video whose behavior is transferred")->required();
+  t->add_option("target", o->target, "Video of the person who performs it (their appearance, posture and scene)")
+      ->required();
+  add_common(t, *o);
+  t->footer("Examples:\n  reenact transfer dance.mp4 me.mp4 -o me_dancing.mp4 --side-by-side\n"
+            "  reenact transfer dance.mp4 me.mp4 -o out.mp4 --appearance-model me.pt --at 2.5s --debug dbg/");
+  t->callback([o, &global, &run] { run = [o, &global] { return run_transfer(*o, global); }; });
+}
+
+void add_sample(CLI::App& app, const GlobalOptions& global, Run& run) {
+  auto o = std::make_shared<ReenactCliOptions>();
+  CLI::App* s = app.add_subcommand("sample", "New behaviors of the person of TARGET, rendered in the target's scene");
+  s->add_option("target", o->target, "Video of the person")->required();
+  add_common(s, *o);
+  s->add_option("-n,--count", o->count, "Samples (K > 1: a grid of K videos)")->capture_default_str()->check(CLI::Range(1, 16));
+  s->add_option("--from", o->from, "flow: through the normalizing flow (paper 3.4); prior: z ~ N(0, I)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"flow", "prior"}));
+  s->add_option("--windows", o->windows, "Chained 2 s windows per sample")->capture_default_str()->check(CLI::Range(1, 60));
+  s->add_option("--seed", o->seed, "Random seed")->capture_default_str();
+  s->footer("Example:\n  reenact sample me.mp4 -n 4 --windows 3 -o me_4_behaviors.mp4");
+  s->callback([o, &global, &run] { run = [o, &global] { return run_sample(*o, global); }; });
+}
+
+}  // namespace reenact::pipeline

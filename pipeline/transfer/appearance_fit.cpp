@@ -1,0 +1,96 @@
+#include "pipeline/transfer/appearance_fit.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+
+#include "appearance/person_dataset.h"
+#include "appearance/trainer.h"
+#include "io/error.h"
+#include "pipeline/interrupt.h"
+#include "pipeline/transfer/tracked_video.h"
+#include "pose/pose_models.h"
+#include "pose/tracker.h"
+
+namespace reenact::pipeline {
+
+namespace fs = std::filesystem;
+
+FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallbacks& cb) {
+  const auto t0 = std::chrono::steady_clock::now();
+  FittedAppearance out;
+  appearance::AppearanceModel model = appearance::load_appearance_model(r.base_model);
+  std::string key_text = file_hash(r.video) + "|" + file_hash(r.base_model) + "|fit-1|" + std::to_string(r.minutes);
+  const std::string key = text_hash(key_text);
+  if (r.use_cache) {
+    out.path = (cache_dir("appearance") / (key + ".pt")).string();
+    if (fs::exists(out.path) && !fs::exists(out.path + ".ckpt")) {
+      try {
+        out.model = appearance::load_appearance_model(out.path);
+        out.from_cache = true;
+        out.steps = out.model.steps_trained;
+        spdlog::info("appearance model of '{}' from the cache ({})", r.video, out.path);
+        return out;
+      } catch (const Error& e) {
+        spdlog::warn("cached appearance model '{}' is unusable ({}); fitting again", out.path, e.what());
+      }
+    }
+  }
+  appearance::DatasetOptions d;
+  d.crop_size = model.resolution();
+  d.held_out_fraction = 0.1;
+  d.gap_s = 0.3;
+  const auto models = pose::PoseModels::load(r.models_dir.empty() ? pose::default_models_dir() : r.models_dir,
+                                             pose::LandmarkModelKind::kFull);
+  pose::TrackerOptions tracker;
+  tracker.segmentation = true;
+  appearance::DatasetProgress progress;
+  progress.frame = [&cb](const std::string&, int64_t done, int64_t total) {
+    throw_if_interrupted();
+    if (cb.dataset) cb.dataset(done, total);
+  };
+  const appearance::PersonDataset data = appearance::build_person_dataset({r.video}, d, models, tracker, progress);
+
+  appearance::TrainingOptions& t = model.options.training;
+  t.steps = std::max(10, static_cast<int>(std::lround(r.minutes * 60 / r.seconds_per_step)));
+  t.eval_every = t.steps;  // once, at the end: the fit's held-out L1
+  t.grid_every = 0;
+  t.checkpoint_every = std::max(10, std::min(t.checkpoint_every, t.steps / 4));
+  model.gamma_kl = model.options.objective.gamma_kl_init;
+  model.trained_on = {fs::path(r.video).filename().string()};
+  model.options.validate();
+  spdlog::info("fitting the appearance model to '{}': {} crops, up to {} steps / {:.1f} min from '{}'", r.video,
+               data.indices(false).size(), t.steps, r.minutes, r.base_model);
+  appearance::TrainerSettings s;
+  s.minutes = r.minutes;
+  s.models_dir = r.models_dir.empty() ? pose::default_models_dir() : r.models_dir;
+  if (r.use_cache) {
+    s.checkpoint = out.path + ".ckpt";
+    s.resume = fs::exists(s.checkpoint);
+  }
+  appearance::TrainerCallbacks tc;
+  tc.progress = [&cb](int64_t step, int64_t total) {
+    throw_if_interrupted();
+    if (cb.train) cb.train(step, total);
+  };
+  appearance::TrainResult result = appearance::train_appearance(std::move(model), data, s, tc);
+  for (auto it = result.history.rbegin(); it != result.history.rend(); ++it)
+    if (it->test_l1 >= 0) {
+      out.held_out_l1 = it->test_l1;
+      break;
+    }
+  out.model = std::move(result.model);
+  out.steps = out.model.steps_trained;
+  if (out.held_out_l1 < 0) out.held_out_l1 = appearance::held_out_l1(out.model, data, 20);  // the budget ended it
+  if (r.use_cache) {
+    appearance::save_appearance_model(out.model, out.path);
+    std::error_code ec;
+    fs::remove(s.checkpoint, ec);
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+}  // namespace reenact::pipeline

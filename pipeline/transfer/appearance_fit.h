@@ -1,0 +1,47 @@
+// The appearance model of a target person when none is given: the shipped model fine-tuned on the
+// target video for a wall-time budget, cached by the video's and the base model's content, so the
+// second transfer onto the same target renders at once.
+//
+// Fine-tuning: a person dataset of the video at the model's resolution (10 % held out after a
+// 0.3 s gap, to report the fit), then the base model's training schedule shortened so that its
+// learning-rate decay ends with the budget (steps = budget / seconds_per_step), stopped by the
+// budget in any case. Cache: <cache>/appearance/<key>.pt, a checkpoint <key>.pt.ckpt while it runs
+// (an interrupted fit resumes from it).
+//
+//   FittedAppearance f = fit_appearance({"target.mp4", default_appearance_model_path(), "", 10}, cb);
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "appearance/appearance_model.h"
+
+namespace reenact::pipeline {
+
+struct AppearanceFitRequest {
+  std::string video;
+  std::string base_model;          // the model fine-tuned (the shipped default)
+  std::string models_dir;          // pose models ("" = default)
+  double minutes = 10;             // wall-time budget of the training
+  double seconds_per_step = 2.5;   // measured on 2 cores at 128² (README, appearance bench)
+  bool use_cache = true;
+};
+
+struct FittedAppearance {
+  appearance::AppearanceModel model;
+  std::string path;                // the cache file ("" without the cache)
+  bool from_cache = false;
+  int64_t steps = 0;
+  double held_out_l1 = -1;         // the fitted model's on the video's last 10 % (-1: not measured)
+  double seconds = 0;
+};
+
+struct FitCallbacks {
+  std::function<void(int64_t done, int64_t total)> dataset;  // frames tracked
+  std::function<void(int64_t step, int64_t total)> train;
+};
+
+// Error(kNoPerson) / Error(kInput) as build_person_dataset (too few frames with a whole person).
+FittedAppearance fit_appearance(const AppearanceFitRequest& request, const FitCallbacks& callbacks = {});
+
+}  // namespace reenact::pipeline

@@ -1,0 +1,209 @@
+#include "pipeline/transfer/reenactment_video.h"
+
+#include <spdlog/spdlog.h>
+
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+
+#include "io/error.h"
+#include "io/motion.h"
+#include "pipeline/interrupt.h"
+#include "pose/h36m_from_blazepose.h"
+#include "pose/pose_models.h"
+#include "pose/tracker.h"
+
+namespace reenact::pipeline {
+namespace {
+
+using appearance::BodyKeypoints;
+
+double torso_px(const BodyKeypoints& k) { return (k.px[h36m::kThorax] - k.px[h36m::kPelvis]).norm(); }
+
+double mean_distance(const BodyKeypoints& a, const BodyKeypoints& b, double unit) {
+  double s = 0;
+  for (int j = 0; j < 17; ++j) s += (a.px[j] - b.px[j]).norm();
+  return s / 17 / std::max(unit, 1.0);
+}
+
+}  // namespace
+
+ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out) {
+  if (at < 0 || at >= target.body.frames || !target.joints[at])
+    throw Error(ErrorCode::kInput, "frame " + std::to_string(at) + " of the target '" + target.video + "' has no pose");
+  ProjectedMotion out;
+  out.poses = std::abs(motion.fps - fps_out) > 1e-6 ? resample(motion, fps_out) : motion;
+  auto project = [&](const PoseSequence& seq, int64_t t) {
+    BodyKeypoints k;
+    for (int j = 0; j < 17; ++j) {
+      const Eigen::Vector3f p = seq.at(t, j);
+      k.px[j] = target.camera.project(p.cast<double>()).cast<float>();
+      k.visibility[j] = 1;
+    }
+    return k;
+  };
+  // The similarity taking the projected start posture onto the tracked one (visibility-weighted).
+  const BodyKeypoints lifted = project(target.body, at), tracked = *target.joints[at];
+  Eigen::Vector2d mp = Eigen::Vector2d::Zero(), mq = Eigen::Vector2d::Zero();
+  double w = 0;
+  for (int j = 0; j < 17; ++j) {
+    const double v = std::max(tracked.visibility[j], 0.05f);
+    mp += v * lifted.px[j].cast<double>(), mq += v * tracked.px[j].cast<double>(), w += v;
+  }
+  mp /= w, mq /= w;
+  double num = 0, den = 0;
+  for (int j = 0; j < 17; ++j) {
+    const double v = std::max(tracked.visibility[j], 0.05f);
+    const Eigen::Vector2d p = lifted.px[j].cast<double>() - mp, q = tracked.px[j].cast<double>() - mq;
+    num += v * p.dot(q), den += v * p.squaredNorm();
+  }
+  out.scale = den > 0 ? std::clamp(num / den, 0.5, 2.0) : 1.0;
+  out.offset = mq - out.scale * mp;
+  if (std::abs(out.scale - 1) > 0.15)
+    spdlog::warn("the target's lifted pose projects {:.0f} % off its tracked size; corrected in 2D (is the camera's "
+                 "field of view far from the assumed one? see 'reenact pose --fov')", 100 * std::abs(out.scale - 1));
+  const int W = target.width, H = target.height;
+  for (int64_t t = 0; t < out.poses.frames; ++t) {
+    BodyKeypoints k = project(out.poses, t);
+    bool outside = false;
+    for (auto& p : k.px) {
+      p = (out.scale * p.cast<double>() + out.offset).cast<float>();
+      outside |= p.x() < 0 || p.y() < 0 || p.x() >= W || p.y() >= H;
+    }
+    out.frames_leaving += outside;
+    out.joints.push_back(k);
+  }
+  if (out.frames_leaving > 0)
+    spdlog::info("the re-enacted person leaves the picture on {} of {} frames", out.frames_leaving, out.poses.frames);
+  return out;
+}
+
+Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, cv::Mat plate, std::vector<BodyKeypoints> joints,
+                       double fps)
+    : renderer_(std::move(renderer)), plate_(std::move(plate)), joints_(std::move(joints)) {
+  std::vector<std::optional<appearance::CropBox>> raw;
+  for (const auto& k : joints_) raw.emplace_back(appearance::crop_box_for(k, {}));
+  if (!raw.empty()) boxes_ = appearance::smooth_boxes(raw, fps, {});
+}
+
+std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
+  const int S = renderer_->resolution();
+  const int64_t end = std::min(first + count, frames());
+  std::vector<BodyKeypoints> crops;
+  for (int64_t t = first; t < end; ++t) crops.push_back(appearance::to_crop(joints_[t], boxes_[t], S));
+  std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+  std::vector<ComposedFrame> out;
+  const appearance::StickmanOptions stick = renderer_->stickman_options();
+  for (int64_t t = first; t < end; ++t) {
+    ComposedFrame f;
+    f.box = boxes_[t];
+    f.crop = std::move(rendered[t - first]);
+    // The alpha's faint tail (a few /255 far from the body) would tint the plate: cut it.
+    cv::threshold(f.crop.alpha, f.crop.alpha, 6, 255, cv::THRESH_TOZERO);
+    f.frame = plate_.clone();
+    appearance::paste_crop(f.frame, f.crop.bgr, f.crop.alpha, f.box);
+    const cv::Mat s = appearance::draw_stickman(crops[t - first], S, stick);
+    std::vector<cv::Mat> ch;
+    cv::split(s, ch);
+    while (ch.size() < 3) ch.push_back(cv::Mat::zeros(S, S, CV_8U));
+    if (ch.size() > 3) cv::max(ch[0], ch[3], ch[0]), ch.resize(3);  // 4-channel layout: head into ch0
+    cv::merge(ch, f.stickman);
+    out.push_back(std::move(f));
+  }
+  return out;
+}
+
+AppearanceReference reference_crop(const TrackedVideo& video, int64_t frame, int size) {
+  if (frame < 0 || frame >= static_cast<int64_t>(video.joints.size()) || !video.joints[frame])
+    throw Error(ErrorCode::kInput, "frame " + std::to_string(frame) + " of '" + video.video + "' has no pose");
+  FrameCursor cursor(video.video, frame);
+  const cv::Mat& image = cursor.at(frame);
+  const appearance::CropBox box = appearance::crop_box_for(*video.joints[frame], {});
+  return {appearance::crop_image(image, box, size), appearance::to_crop(*video.joints[frame], box, size)};
+}
+
+FrameCursor::FrameCursor(const std::string& video, int64_t first) : reader_(video) {
+  if (first > 0) reader_.seek_frame(first);
+}
+
+const cv::Mat& FrameCursor::at(int64_t index) {
+  while (!ended_ && (!started_ || current_.index < index)) {
+    io::Frame next;
+    if (!reader_.read(next)) {
+      ended_ = true;
+      break;
+    }
+    current_ = std::move(next);
+    started_ = true;
+  }
+  if (!started_) throw Error(ErrorCode::kInput, "no frame could be read");
+  return current_.bgr;
+}
+
+cv::Mat side_by_side(const std::vector<std::pair<std::string, cv::Mat>>& panels, int height) {
+  std::vector<cv::Mat> scaled;
+  for (const auto& [label, image] : panels) {
+    cv::Mat s;
+    const int w = std::max(2, static_cast<int>(std::lround(image.cols * double(height) / image.rows)) / 2 * 2);
+    cv::resize(image, s, {w, height}, 0, 0, cv::INTER_AREA);
+    const double font = std::max(0.4, height / 720.0);
+    const int thick = std::max(1, height / 360);
+    int base = 0;
+    const cv::Size ts = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, font, thick, &base);
+    cv::rectangle(s, {0, 0}, {ts.width + 12, ts.height + base + 10}, cv::Scalar::all(0), cv::FILLED);
+    cv::putText(s, label, {6, ts.height + 5}, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar::all(255), thick, cv::LINE_AA);
+    scaled.push_back(s);
+  }
+  cv::Mat out;
+  cv::hconcat(scaled, out);
+  return out;
+}
+
+cv::Mat draw_skeleton(const cv::Mat& image, const BodyKeypoints& joints, const cv::Scalar& colour, int thickness) {
+  cv::Mat out = image.clone();
+  for (const auto& [p, c] : Skeleton::h36m17().bones()) {
+    if (joints.visibility[p] <= 0 || joints.visibility[c] <= 0) continue;
+    cv::line(out, cv::Point2f(joints.px[p].x(), joints.px[p].y()), cv::Point2f(joints.px[c].x(), joints.px[c].y()),
+             colour, thickness, cv::LINE_AA);
+  }
+  for (int j = 0; j < 17; ++j)
+    if (joints.visibility[j] > 0)
+      cv::circle(out, cv::Point2f(joints.px[j].x(), joints.px[j].y()), thickness + 1, colour, cv::FILLED, cv::LINE_AA);
+  return out;
+}
+
+PoseConsistency pose_consistency(const std::string& video, const std::vector<BodyKeypoints>& expected,
+                                 const std::string& models_dir, const FrameProgress& progress) {
+  io::VideoReader reader(video);
+  const auto models = pose::PoseModels::load(models_dir.empty() ? pose::default_models_dir() : models_dir,
+                                             pose::LandmarkModelKind::kFull);
+  pose::TrackerOptions options;
+  options.segmentation = false;
+  pose::PoseTracker tracker(options, models);
+  PoseConsistency c;
+  double err = 0, frozen = 0;
+  int64_t found = 0;
+  for (io::Frame f; reader.read(f) && f.index < static_cast<int64_t>(expected.size());) {
+    throw_if_interrupted();
+    const pose::FramePose p = tracker.process(f);
+    ++c.frames;
+    const BodyKeypoints& e = expected[f.index];
+    const double unit = torso_px(e);
+    frozen += mean_distance(expected.front(), e, unit);
+    if (p.found) {
+      std::array<Eigen::Vector2f, 33> px;
+      for (int j = 0; j < 33; ++j) px[j] = p.landmarks.body[j].image_px.head<2>();
+      BodyKeypoints got;
+      got.px = pose::h36m_from_blazepose(px);
+      err += mean_distance(got, e, unit);
+      ++found;
+    }
+    if (progress) progress(c.frames, static_cast<int64_t>(expected.size()));
+  }
+  c.error = found > 0 ? err / found : std::nan("");
+  c.frozen = c.frames > 0 ? frozen / c.frames : std::nan("");
+  c.found_fraction = c.frames > 0 ? double(found) / c.frames : 0;
+  return c;
+}
+
+}  // namespace reenact::pipeline

@@ -1,0 +1,109 @@
+// The video half of a re-enactment: a 3D pose sequence (the behavior model's output, in the
+// target's camera-fixed frame) put into the target's picture and rendered there.
+//
+//   project_into  3D poses -> the target's frame rate and image pixels, with the target camera;
+//                 a 2D similarity fitted on the start posture absorbs the lifting's depth error,
+//                 so frame 0 stands exactly where the target person stands
+//   Compositor    per output frame: crop box (smoothed), stickman, rendered crop + alpha,
+//                 composited over the clean plate (pixels the alpha leaves free are the plate's)
+//   FrameCursor   frames of a video by index, read forward (the side-by-side and debug panels)
+//   pose_consistency  BlazePose re-detected on the output against the poses it was rendered from
+//
+//   ProjectedMotion m = project_into(result, target, at, target.fps);
+//   Compositor c(renderer, target.plate, m.joints, target.fps);
+//   for (int64_t t = 0; t < c.frames(); t += 8) for (auto& f : c.compose(t, 8)) writer.write(f.frame);
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "appearance/person_crop.h"
+#include "appearance/renderer.h"
+#include "appearance/stickman.h"
+#include "io/frame.h"
+#include "io/pose_sequence.h"
+#include "io/video_reader.h"
+#include "pipeline/transfer/tracked_video.h"
+
+namespace reenact::pipeline {
+
+struct ProjectedMotion {
+  PoseSequence poses;                             // 3D, at the output frame rate
+  std::vector<appearance::BodyKeypoints> joints;  // [frames] target image px (visibility 1)
+  double scale = 1;                               // of the 2D alignment (1 = the lifting was exact)
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+  int64_t frames_leaving = 0;                     // frames with a joint outside the picture
+};
+
+// `motion`: 3D poses in target.body's frame (frame 0 = the target's posture at `at`).
+// Error(kInput) if target frame `at` has no pose.
+ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out);
+
+struct ComposedFrame {
+  cv::Mat frame;                     // CV_8UC3, the plate's size
+  appearance::RenderedCrop crop;     // S x S, over grey and its alpha
+  cv::Mat stickman;                  // CV_8UC3 S x S, the shape input in colour
+  appearance::CropBox box;
+};
+
+class Compositor {
+ public:
+  // plate: CV_8UC3 background; joints: image px per output frame.
+  Compositor(std::shared_ptr<appearance::Renderer> renderer, cv::Mat plate,
+             std::vector<appearance::BodyKeypoints> joints, double fps);
+  int64_t frames() const { return static_cast<int64_t>(joints_.size()); }
+  // Frames [first, first + count) (clipped to frames()), rendered as one batch.
+  std::vector<ComposedFrame> compose(int64_t first, int64_t count);
+  const std::vector<appearance::CropBox>& boxes() const { return boxes_; }
+
+ private:
+  std::shared_ptr<appearance::Renderer> renderer_;
+  cv::Mat plate_;
+  std::vector<appearance::BodyKeypoints> joints_;
+  std::vector<appearance::CropBox> boxes_;
+};
+
+// The crop of `frame` of `video` around its tracked joints, and those joints in crop px: the
+// appearance the renderer is given. Error(kInput) if the frame cannot be read or has no pose.
+struct AppearanceReference {
+  cv::Mat crop;
+  appearance::BodyKeypoints joints;
+};
+AppearanceReference reference_crop(const TrackedVideo& video, int64_t frame, int size);
+
+// Frames by increasing index; an index past the end gives the last frame.
+class FrameCursor {
+ public:
+  explicit FrameCursor(const std::string& video, int64_t first = 0);
+  const cv::Mat& at(int64_t index);
+
+ private:
+  io::VideoReader reader_;
+  io::Frame current_;
+  bool started_ = false, ended_ = false;
+};
+
+// Three panels scaled to `height`, labelled, side by side.
+cv::Mat side_by_side(const std::vector<std::pair<std::string, cv::Mat>>& panels, int height);
+
+// Joints drawn as a skeleton on a copy of `image` (H36M-17 bones).
+cv::Mat draw_skeleton(const cv::Mat& image, const appearance::BodyKeypoints& joints, const cv::Scalar& colour,
+                      int thickness = 2);
+
+// BlazePose (full) re-detected on each frame of `video` against `expected` (the poses rendered):
+// the mean joint distance in torso lengths (pelvis-thorax of the expected pose) over the frames
+// where a person was found, and that fraction of frames. `frozen` is the same distance between
+// the start posture and each expected pose: what a renderer ignoring the poses would score.
+struct PoseConsistency {
+  double error = 0, frozen = 0, found_fraction = 0;
+  int64_t frames = 0;
+};
+PoseConsistency pose_consistency(const std::string& video, const std::vector<appearance::BodyKeypoints>& expected,
+                                 const std::string& models_dir, const FrameProgress& progress = {});
+
+}  // namespace reenact::pipeline
