@@ -1,0 +1,271 @@
+// `reenact transfer` and `reenact sample` end to end on short real clips (2.6 s of the dumbbell
+// video as the source, 2 s of the aerobics video as the target, both at 240 px height), with the
+// shipped appearance model: output size, rate and length; the person re-detected in the output
+// follows the rendered poses; the background is the clean plate; a second run takes both pose
+// tracks from the cache; --debug writes its panels and its viewer works in headless Chromium; a
+// fitted appearance model is cached; bad inputs and Ctrl-C leave nothing behind.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "appearance/person_crop.h"
+#include "io/video_reader.h"
+#include "tests/support/test_support.h"
+
+namespace reenact {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+using test::shell_quote;
+
+std::string binary() { return shell_quote(REENACT_BINARY); }
+std::string shipped_model() { return (fs::path(REENACT_SOURCE_DIR) / "models/appearance/default.pt").string(); }
+
+// The clips, made once per test from ../shared/data.
+struct Clips {
+  test::TempDir dir;
+  std::string source = dir.file("dumbbell.mp4"), target = dir.file("aerobics.mp4"), cache = dir.file("cache");
+  Clips() {
+    test::ffmpeg("-i " + shell_quote(test::data_file("videos/sports2d_demo5_dumbbell_lateral_raise.mp4")) +
+                 " -t 2.6 -vf scale=-2:240 -c:v libx264 -crf 18 " + shell_quote(source));
+    test::ffmpeg("-ss 1 -i " + shell_quote(test::data_file("videos/romp_sample_video2_aerobics.mp4")) +
+                 " -t 2 -vf scale=-2:240 -c:v libx264 -crf 18 " + shell_quote(target));
+  }
+  test::CommandResult run(const std::string& args) const {
+    return test::run_command("XDG_CACHE_HOME=" + shell_quote(cache) + " " + binary() + " -q --threads 1 " + args);
+  }
+};
+
+json parse(const test::CommandResult& r) {
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  return r.exit_code == 0 ? json::parse(r.out) : json::object();
+}
+
+// window.REENACT_DEBUG = {...}; -> the object.
+json debug_data(const fs::path& dir) {
+  std::ifstream in(dir / "data.js");
+  std::string s((std::istreambuf_iterator<char>(in)), {});
+  const size_t a = s.find('{'), b = s.rfind('}');
+  return json::parse(s.substr(a, b - a + 1));
+}
+
+appearance::BodyKeypoints joints_of(const json& frame) {
+  appearance::BodyKeypoints k;
+  for (int j = 0; j < 17; ++j) k.px[j] = {frame[j][0].get<float>(), frame[j][1].get<float>()}, k.visibility[j] = 1;
+  return k;
+}
+
+TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate) {
+  Clips c;
+  const std::string out = c.dir.file("out.mp4"), dbg = c.dir.file("dbg");
+  const std::string args = "transfer " + shell_quote(c.source) + " " + shell_quote(c.target) + " --appearance-model " +
+                           shell_quote(shipped_model()) + " --json -o " + shell_quote(out);
+  const json j = parse(c.run(args + " --check-pose --debug " + shell_quote(dbg)));
+  ASSERT_FALSE(j.empty());
+
+  // 2.6 s at 30 fps -> 65 frames at 25 Hz: one 50-frame window, 51 poses = 2 s -> 60 frames at 29.97.
+  EXPECT_EQ(j["frames"], 60);
+  io::VideoReader reader(out);
+  EXPECT_EQ(reader.info().fps, (io::Rational{30000, 1001}));
+  EXPECT_EQ(reader.frame_width(), 426);
+  EXPECT_EQ(reader.frame_height(), 240);
+  EXPECT_FALSE(fs::exists(out + ".part"));
+  std::vector<cv::Mat> frames;
+  for (io::Frame f; reader.read(f);) frames.push_back(f.bgr.clone());
+  EXPECT_EQ(frames.size(), 60u);
+
+  // Pose consistency: BlazePose finds the rendered person on every frame, close to the poses it
+  // was drawn from, far closer than a renderer that ignored the poses would be.
+  const json& pc = j["pose_consistency"];
+  EXPECT_GE(pc["found_fraction"].get<double>(), 0.9);
+  EXPECT_LT(pc["error_torso"].get<double>(), 0.3);
+  EXPECT_LT(pc["error_torso"].get<double>(), 0.5 * pc["frozen_baseline_torso"].get<double>());
+  // Behavior codes of the one window, and its distance to the source's.
+  ASSERT_EQ(j["windows"].size(), 1u);
+  EXPECT_GT(j["windows"][0]["d_beta"].get<double>(), 0);
+
+  // Background: the clean plate, exactly in the debug composites (lossless) outside the person's
+  // crop, and within the encoder's noise in the video.
+  const fs::path cache_tracks = fs::path(c.cache) / "reenact" / "tracks";
+  std::string plate_path;
+  for (const auto& e : fs::directory_iterator(cache_tracks))
+    if (e.path().string().find(".plate.png") != std::string::npos) plate_path = e.path().string();
+  ASSERT_FALSE(plate_path.empty());
+  const cv::Mat plate = cv::imread(plate_path);
+  const json data = debug_data(dbg);
+  ASSERT_EQ(data["frames"], 60);
+  for (int t : {0, 30, 59}) {
+    char name[64];
+    std::snprintf(name, sizeof name, "%05d_composite.png", t);
+    const cv::Mat composite = cv::imread((fs::path(dbg) / "frames" / name).string());
+    ASSERT_EQ(composite.size(), plate.size());
+    appearance::CropBox box = appearance::crop_box_for(joints_of(data["result_joints"][t]), {});
+    box.side_px *= 1.25;  // the boxes are smoothed over time
+    cv::Mat outside(plate.size(), CV_8U, cv::Scalar(255));
+    cv::rectangle(outside, cv::Point(int(box.cx - box.side_px / 2), int(box.cy - box.side_px / 2)),
+                  cv::Point(int(box.cx + box.side_px / 2), int(box.cy + box.side_px / 2)), cv::Scalar(0), cv::FILLED);
+    cv::Mat diff, gray, changed;
+    cv::absdiff(composite, plate, diff);
+    cv::cvtColor(diff, gray, cv::COLOR_BGR2GRAY);
+    cv::bitwise_and(gray > 0, outside, changed);
+    EXPECT_EQ(cv::countNonZero(changed), 0) << "frame " << t;
+    EXPECT_GT(cv::countNonZero(gray > 20), 500) << "frame " << t << ": no person pasted";
+    cv::absdiff(frames[t], plate, diff);
+    EXPECT_LT(cv::mean(diff, outside)[0], 3.0) << "frame " << t;
+  }
+
+  // The debug folder: every panel of every frame, run.json with timings and codes, the viewer.
+  for (const char* p : {"source", "skeleton", "stickman", "crop", "alpha", "composite"})
+    EXPECT_TRUE(fs::exists(fs::path(dbg) / "frames" / (std::string("00059_") + p + ".png"))) << p;
+  std::ifstream run_json(fs::path(dbg) / "run.json");
+  const json run = json::parse(run_json);
+  EXPECT_TRUE(run["seconds"].contains("render_encode"));
+  EXPECT_EQ(run["windows"][0]["source_mu"].size(), run["windows"][0]["result_mu"].size());
+  EXPECT_TRUE(fs::exists(fs::path(dbg) / "index.html"));
+
+  // Headless Chromium: loads the page, frame 0 with all panels, ArrowRight x10 -> frame 10, no
+  // console errors; the composite panel's screenshot is the frame's PNG.
+  const std::string shot = c.dir.file("shot.png");
+  const auto browser = test::run_command("node " + shell_quote(std::string(REENACT_SOURCE_DIR) +
+                                                               "/tests/viewer/check_viewer.mjs") + " " +
+                                         shell_quote(dbg) + " " + shell_quote(shot));
+  ASSERT_EQ(browser.exit_code, 0) << browser.err << "\n(run scripts/setup.sh: it installs chromium and playwright-core)";
+  const json b = json::parse(browser.out);
+  EXPECT_TRUE(b["console_errors"].empty()) << b.dump();
+  EXPECT_TRUE(b["page_errors"].empty()) << b.dump();
+  EXPECT_EQ(b["first"]["frame"], "0");
+  EXPECT_EQ(b["stepped"]["frame"], "10");
+  for (const auto& p : b["stepped"]["panels"]) {
+    EXPECT_TRUE(p["loaded"].get<bool>()) << p.dump();
+    EXPECT_NE(p["src"].get<std::string>().find("00010_"), std::string::npos) << p.dump();
+  }
+  const cv::Mat screenshot = cv::imread(shot), png = cv::imread((fs::path(dbg) / "frames/00010_composite.png").string());
+  ASSERT_EQ(screenshot.size(), png.size());
+  EXPECT_GT(test::psnr(screenshot, png), 40.0);
+
+  // Again: both pose tracks come from the cache (nothing tracked).
+  const json again = parse(c.run(args));
+  EXPECT_TRUE(again["source"]["cached"].get<bool>());
+  EXPECT_TRUE(again["target"]["cached"].get<bool>());
+  EXPECT_LT(again["seconds"]["source_pose"].get<double>() + again["seconds"]["target_pose"].get<double>(), 1.0);
+  EXPECT_EQ(again["frames"], 60);
+}
+
+TEST(TransferCli, SampleRendersAGridOfNewBehaviours) {
+  Clips c;
+  const std::string out = c.dir.file("samples.mp4");
+  const json j = parse(c.run("sample " + shell_quote(c.target) + " -n 4 --from prior --seed 3 --appearance-model " +
+                             shell_quote(shipped_model()) + " --json -o " + shell_quote(out)));
+  ASSERT_FALSE(j.empty());
+  EXPECT_EQ(j["samples"], 4);
+  EXPECT_EQ(j["frames"], 60);
+  io::VideoReader reader(out);
+  EXPECT_EQ(reader.frame_width(), 2 * (426 / 2 / 2 * 2));  // 2 x 2 cells of half size
+  EXPECT_EQ(reader.frame_height(), 2 * 120);
+}
+
+// A model fitted to the target (here from a tiny fresh model, 0.1 min) is cached: the second run
+// renders at once.
+TEST(TransferCli, FittedAppearanceModelIsCachedByTheTargetsContent) {
+  Clips c;
+  std::ofstream(c.dir.file("tiny.yaml")) << "network: {resolution: 32, base_channels: 8, max_channels: 16, "
+                                            "blocks_per_scale: 1}\nobjective: {perceptual: none}\n"
+                                            "training: {steps: 2, batch: 4}\n";
+  const auto d = c.run("appearance dataset " + shell_quote(c.target) + " --size 32 -o " + shell_quote(c.dir.file("d.npz")));
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  const auto t = c.run("train appearance --data " + shell_quote(c.dir.file("d.npz")) + " --config " +
+                       shell_quote(c.dir.file("tiny.yaml")) + " -o " + shell_quote(c.dir.file("tiny.pt")));
+  ASSERT_EQ(t.exit_code, 0) << t.err;
+  const std::string args = "transfer " + shell_quote(c.source) + " " + shell_quote(c.target) +
+                           " --fit-appearance 0.1 --base-appearance-model " + shell_quote(c.dir.file("tiny.pt")) +
+                           " --json -o " + shell_quote(c.dir.file("fit.mp4"));
+  const json first = parse(c.run(args));
+  ASSERT_FALSE(first.empty());
+  EXPECT_TRUE(first["appearance"]["fitted"].get<bool>());
+  EXPECT_FALSE(first["appearance"]["from_cache"].get<bool>());
+  EXPECT_GT(first["appearance"]["steps"].get<int>(), 0);
+  const json second = parse(c.run(args));
+  EXPECT_TRUE(second["appearance"]["from_cache"].get<bool>());
+  EXPECT_EQ(second["appearance"]["steps"], first["appearance"]["steps"]);
+  // The fit (a person dataset of the target and the training) is skipped.
+  EXPECT_LT(2 * second["seconds"]["appearance"].get<double>(), first["seconds"]["appearance"].get<double>());
+}
+
+TEST(TransferCli, BadInputsFailClearlyAndLeaveNothing) {
+  Clips c;
+  const std::string nobody = c.dir.file("nobody.mp4"), out = c.dir.file("o.mp4");
+  test::ffmpeg("-f lavfi -i color=c=0x808070:s=320x240:d=2.5:r=25 -c:v libx264 " + shell_quote(nobody));
+  const std::string model = " --appearance-model " + shell_quote(shipped_model());
+  auto transfer = [&](const std::string& s, const std::string& t, const std::string& extra) {
+    return c.run("transfer " + shell_quote(s) + " " + shell_quote(t) + model + " -o " + shell_quote(out) + extra);
+  };
+  auto r = transfer(nobody, c.target, "");
+  EXPECT_EQ(r.exit_code, 6) << r.err;
+  EXPECT_NE(r.err.find("source"), std::string::npos) << r.err;
+  r = transfer(c.source, nobody, "");
+  EXPECT_EQ(r.exit_code, 6) << r.err;
+  EXPECT_NE(r.err.find("target"), std::string::npos) << r.err;
+  r = transfer(c.source, c.target, " --at 500");  // the target has 60 frames
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  r = transfer(c.source, c.dir.file("missing.mp4"), "");
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+
+  // Unwritable output: refused before any work (no pose track is cached).
+  const auto t0 = std::chrono::steady_clock::now();
+  r = c.run("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) + model + " -o /nonexistent/dir/o.mp4");
+  EXPECT_EQ(r.exit_code, 7) << r.err;
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 10.0);
+  // Not an appearance model (the behavior model) and a corrupt one.
+  r = c.run("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) + " --appearance-model " +
+            shell_quote(std::string(REENACT_SOURCE_DIR) + "/models/behavior/cmu.pt") + " -o " + shell_quote(out));
+  EXPECT_EQ(r.exit_code, 5) << r.err;
+  std::ofstream(c.dir.file("corrupt.pt")) << "not a model";
+  r = c.run("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) + " --appearance-model " +
+            shell_quote(c.dir.file("corrupt.pt")) + " -o " + shell_quote(out));
+  EXPECT_EQ(r.exit_code, 5) << r.err;
+  EXPECT_NE(r.err.find("corrupt.pt"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(TransferCli, CtrlCMidRunExits130AndLeavesNoPartialOutput) {
+  Clips c;
+  const std::string out = c.dir.file("o.mp4"), dbg = c.dir.file("dbg");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    setenv("XDG_CACHE_HOME", c.cache.c_str(), 1);
+    const std::string model = shipped_model();
+    execl(REENACT_BINARY, REENACT_BINARY, "-q", "--threads", "1", "transfer", c.source.c_str(), c.target.c_str(),
+          "--appearance-model", model.c_str(), "--debug", dbg.c_str(), "-o", out.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until rendering has started (the encoder's part file exists), then Ctrl-C.
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!fs::exists(out + ".part") && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_TRUE(fs::exists(out + ".part"));
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  EXPECT_FALSE(fs::exists(out));
+  EXPECT_FALSE(fs::exists(out + ".part"));
+  EXPECT_FALSE(fs::exists(dbg));
+  EXPECT_FALSE(fs::exists(dbg + ".part"));
+}
+
+}  // namespace
+}  // namespace reenact
