@@ -25,12 +25,14 @@
 #include "appearance/appearance_model.h"
 #include "behavior/reenactment.h"
 #include "io/error.h"
+#include "io/motion_file.h"
 #include "io/video_info.h"
 #include "io/video_writer.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/interrupt.h"
 #include "pipeline/process_settings.h"
 #include "pipeline/progress.h"
+#include "pipeline/skeleton_render.h"
 #include "pipeline/transfer/appearance_fit.h"
 #include "pipeline/transfer/debug_viewer.h"
 #include "pipeline/transfer/reenactment_video.h"
@@ -45,6 +47,8 @@ using Clock = std::chrono::steady_clock;
 
 struct ReenactCliOptions {
   std::string source, target, out, at, debug, audio = "auto", from = "flow";
+  MotionReadOptions motion;  // a motion-file source: the readers' options
+  std::string take, source_range;
   std::string behavior_model = behavior::default_model_path();
   std::string appearance_model, base_appearance_model, pose_model = "full", pose_config, models_dir;
   double fit_minutes = 10, fps = 0;
@@ -108,16 +112,16 @@ TrackedVideo track(const ReenactCliOptions& o, const GlobalOptions& g, const std
   return v;
 }
 
-// --at: "120" is a frame, "4.5" or "4.5s" seconds; default: the first frame with a whole person.
+// --at: "120" is a frame, "4.5" or "4.5s" seconds; default: default_start_frame().
 int64_t start_frame(const std::string& at, const TrackedVideo& target) {
   if (target.joints.empty() || std::none_of(target.joints.begin(), target.joints.end(), [](const auto& j) { return j.has_value(); }))
     throw Error(ErrorCode::kNoPerson, "the target video '" + target.video + "' has no frame with a pose");
   int64_t frame = -1;
   if (at.empty()) {
-    frame = first_confident_frame(target);
+    frame = default_start_frame(target);
     if (frame < 0)
       throw Error(ErrorCode::kNoPerson, "no frame of the target '" + target.video + "' shows the whole person "
-                                        "confidently; choose the start posture with --at FRAME");
+                                        "inside the picture; choose the start posture with --at FRAME");
     return frame;
   }
   const bool seconds = at.find_first_of(".s") != std::string::npos;
@@ -188,10 +192,66 @@ io::Rational output_rate(const ReenactCliOptions& o, const std::string& target) 
   return io::probe_video(target).fps;
 }
 
+// A motion file the readers take (by extension and content), or else a video.
+bool is_motion_file(const std::string& path) {
+  const std::string ext = fs::path(path).extension().string();
+  if (ext != ".bvh" && ext != ".amc" && ext != ".txt" && ext != ".npz") return false;
+  detect_motion_format(path);  // Error(kInput) naming the file when its content is not motion
+  return true;
+}
+
+// The behavior's source: a tracked video or a motion file, as the H36M-17 body, with what the
+// side-by-side and debug panels show of it at a given time.
+struct Source {
+  PoseSequence body;
+  std::optional<TrackedVideo> video;
+  std::string format = "video";
+  int width = 0, height = 0;
+  json info;
+  std::unique_ptr<FrameCursor> cursor;  // video: its frames, read forward
+  Camera camera;                        // motion: the skeleton render's fixed camera
+  RenderOptions render;
+  int64_t first_frame = 0;              // of --source-range, in the source's frames
+
+  // The picture at `time_s` after the start, and the tracked joints on it (video only).
+  cv::Mat frame(double time_s, std::optional<appearance::BodyKeypoints>& joints) {
+    const int64_t local = std::lround(time_s * body.fps);
+    const int64_t index = std::min(first_frame + local, std::max<int64_t>(first_frame + body.frames - 1, 0));
+    if (!video) return render_frame(body, std::min(local, body.frames - 1), camera, render);
+    if (!cursor) cursor = std::make_unique<FrameCursor>(video->video, first_frame);
+    if (index < static_cast<int64_t>(video->joints.size())) joints = video->joints[index];
+    return cursor->at(index);
+  }
+};
+
+// "START:END" seconds (either may be empty) -> frames [first, end) of the sequence.
+std::pair<int64_t, int64_t> source_range(const std::string& range, const PoseSequence& seq) {
+  if (range.empty()) return {0, seq.frames};
+  const size_t colon = range.find(':');
+  double a = 0, b = seq.duration_s();
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument(range);
+    if (colon > 0) a = std::stod(range.substr(0, colon));
+    if (colon + 1 < range.size()) b = std::stod(range.substr(colon + 1));
+  } catch (const std::exception&) {
+    throw Error(ErrorCode::kUsage, "--source-range '" + range + "': give START:END in seconds, e.g. 2.5:10");
+  }
+  const int64_t first = std::lround(a * seq.fps), end = std::min<int64_t>(std::lround(b * seq.fps), seq.frames);
+  if (a < 0 || first >= end)
+    throw Error(ErrorCode::kUsage, "--source-range '" + range + "': empty for a source of " +
+                                       std::to_string(seq.duration_s()) + " s");
+  return {first, end};
+}
+
+Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& timings);
+
 std::string audio_file(const ReenactCliOptions& o) {
   if (o.audio == "none") return "";
   const std::string file = o.audio == "target" ? o.target : o.audio == "source" ? o.source : "";
-  if (o.audio == "auto") return !o.source.empty() && io::probe_video(o.source).has_audio ? o.source : "";
+  if (o.audio == "auto") return !o.source.empty() && !is_motion_file(o.source) && io::probe_video(o.source).has_audio
+                                    ? o.source : "";
+  if (o.audio == "source" && is_motion_file(o.source))
+    throw Error(ErrorCode::kUsage, "--audio source: the source '" + o.source + "' is a motion file; use target or none");
   if (file.empty()) throw Error(ErrorCode::kUsage, "--audio source: 'reenact sample' has no source; use target or none");
   if (!io::probe_video(file).has_audio)
     throw Error(ErrorCode::kInput, "--audio " + o.audio + ": '" + file + "' has no audio stream; use --audio none");
@@ -237,7 +297,7 @@ json behavior_windows(behavior::BehaviorModel& model, const PoseSequence* source
 struct RenderJob {
   const ReenactCliOptions& o;
   const GlobalOptions& g;
-  const TrackedVideo* source = nullptr;  // transfer only
+  Source* source = nullptr;  // transfer only
   const TrackedVideo& target;
   int64_t at = 0;
   std::vector<ProjectedMotion> motions;  // one per sample (transfer: one)
@@ -253,8 +313,7 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   std::vector<Compositor> comps;
   for (const ProjectedMotion& m : job.motions) comps.emplace_back(job.renderer, job.target.plate, m.joints, fps_out);
   const int64_t T = comps.front().frames();
-  std::optional<FrameCursor> source_frames, target_frames;
-  if (job.source && (o.side_by_side || debug)) source_frames.emplace(job.source->video);
+  std::optional<FrameCursor> target_frames;
   if (o.side_by_side) target_frames.emplace(job.target.video, job.at);
   io::WriterOptions w;
   w.fps = rate;
@@ -273,12 +332,9 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
       for (const auto& b : batch) cells.push_back(b[i].frame);
       cv::Mat result = grid(cells);
       const double time_s = t / fps_out;
-      int64_t src_index = 0;
       cv::Mat src;
-      if (source_frames) {
-        src_index = std::lround(time_s * job.source->fps);
-        src = source_frames->at(src_index);
-      }
+      std::optional<appearance::BodyKeypoints> sj;
+      if (job.source && (o.side_by_side || debug)) src = job.source->frame(time_s, sj);
       cv::Mat frame = result;
       if (o.side_by_side) {
         std::vector<std::pair<std::string, cv::Mat>> panels;
@@ -295,8 +351,6 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
       if (debug) {
         const ComposedFrame& c = batch.front()[i];
         DebugFrame d;
-        std::optional<appearance::BodyKeypoints> sj;
-        if (job.source && src_index < static_cast<int64_t>(job.source->joints.size())) sj = job.source->joints[src_index];
         d.source_joints = sj;
         if (!src.empty()) d.source = sj ? draw_skeleton(src, *sj, {0, 200, 255}, std::max(2, src.rows / 240)) : src;
         cv::Mat dim = job.target.plate * 0.5;
@@ -367,13 +421,52 @@ void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary
                summary["height"].get<int>(), total, summary["realtime_factor"].get<double>());
 }
 
+Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& timings) {
+  Source s;
+  if (is_motion_file(o.source)) {
+    const auto t0 = Clock::now();
+    std::vector<PoseSequence> seqs;
+    for (PoseSequence& rig : read_motion_file(o.source, o.motion))
+      if (o.take.empty() || rig.source.find(":" + o.take) != std::string::npos) seqs.push_back(std::move(rig));
+    if (seqs.empty()) throw Error(ErrorCode::kInput, "the source '" + o.source + "' has no sequence '" + o.take + "'");
+    if (seqs.size() > 1)
+      throw Error(ErrorCode::kUsage, "the source '" + o.source + "' holds " + std::to_string(seqs.size()) +
+                                         " sequences; choose one with --take (see reenact motion info)");
+    s.format = to_string(detect_motion_format(o.source));
+    s.body = to_h36m(seqs.front(), o.motion.rig_mapping);
+    s.render.width = 480, s.render.height = 360;
+    timings.add("source_motion", t0);
+  } else {
+    s.video = track(o, g, o.source, "source", false, timings);
+    s.body = s.video->body;
+    s.width = s.video->width, s.height = s.video->height;
+  }
+  const auto [first, end] = source_range(o.source_range, s.body);
+  if (first > 0 || end < s.body.frames) {
+    PoseSequence cut = s.body;
+    cut.frames = end - first;
+    cut.xyz.assign(s.body.xyz.begin() + first * 51, s.body.xyz.begin() + end * 51);
+    if (!s.body.valid.empty()) cut.valid.assign(s.body.valid.begin() + first, s.body.valid.begin() + end);
+    s.body = std::move(cut);
+    s.first_frame = first;
+  }
+  if (!s.video) {
+    s.camera = frame_motion(s.body, s.render);
+    s.width = s.render.width, s.height = s.render.height;
+  }
+  s.info = {{"file", o.source}, {"format", s.format}, {"frames", s.body.frames}, {"fps", s.body.fps},
+            {"duration_s", s.body.duration_s()}, {"first_frame", first}};
+  if (s.video) s.info["cached"] = s.video->from_cache;
+  return s;
+}
+
 int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
   const auto t0 = Clock::now();
   check_output(o.out);
   if (o.check_pose && o.side_by_side)
     throw Error(ErrorCode::kUsage, "--check-pose measures the plain output; leave out --side-by-side");
-  for (const auto& [what, file] : {std::pair{"source", o.source}, {"target", o.target}})
-    if (!fs::is_regular_file(file)) throw Error(ErrorCode::kInput, std::string("the ") + what + " video '" + file + "' does not exist");
+  if (!fs::is_regular_file(o.source)) throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
+  if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
   behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
   if (!o.appearance_model.empty()) (void)appearance::load_appearance_model(o.appearance_model);  // fail early
   std::optional<DebugWriter> debug;
@@ -381,7 +474,7 @@ int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
   audio_file(o);
   warn_if_busy();
   Timings timings;
-  const TrackedVideo source = track(o, g, o.source, "source", false, timings);
+  Source source = load_source(o, g, timings);
   const TrackedVideo target = track(o, g, o.target, "target", true, timings);
   const int64_t at = start_frame(o.at, target);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
@@ -398,8 +491,7 @@ int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
   if (debug) debug->set_sizes(source.width, source.height, target.width, target.height);
   const cv::Size size = render_and_encode(job, timings, debug);
   json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
-  summary["source"] = {{"video", source.video}, {"frames", source.joints.size()}, {"fps", source.fps},
-                       {"cached", source.from_cache}};
+  summary["source"] = source.info;
   summary["windows"] = windows;
   summary["appearance"] = appearance_info;
   finish_run(o, g, summary, timings, motions, debug, t0);
@@ -450,8 +542,8 @@ int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
 // Options transfer and sample share.
 void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("-o,--out", o.out, "Output video (.mp4, .mov, .mkv), written atomically")->required();
-  c->add_option("--at", o.at, "Start posture: a target frame (120) or time (4.5s); default: the first frame with a "
-                              "confident whole-body pose");
+  c->add_option("--at", o.at, "Start posture: a target frame (120) or time (4.5s); default: the first frame with all "
+                              "17 joints visible (else the most visible whole body)");
   c->add_option("--behavior-model", o.behavior_model, "Behavior model (default: the shipped one)")->capture_default_str();
   c->add_option("--appearance-model", o.appearance_model, "Appearance model of the target person (.pt); default: the "
                                                           "shipped model fine-tuned on the target (--fit-appearance)");
@@ -485,11 +577,22 @@ void add_transfer(CLI::App& app, const GlobalOptions& global, Run& run) {
   auto o = std::make_shared<ReenactCliOptions>();
   CLI::App* t = app.add_subcommand("transfer", "Make the person of TARGET perform the behavior of SOURCE, rendered "
                                                "in the target's scene");
-  t->add_option("source", o->source, "Video whose behavior is transferred")->required();
+  t->add_option("source", o->source, "Whose behavior: a video, or a motion file (.bvh, .amc with its .asf, DeepMimic "
+                                     ".txt, .npz pose sequence or pose track)")->required();
   t->add_option("target", o->target, "Video of the person who performs it (their appearance, posture and scene)")
       ->required();
   add_common(t, *o);
+  t->add_option("--source-range", o->source_range, "START:END seconds of the source to use (either may be empty)");
+  t->add_option("--unit", o->motion.unit, "Motion source: BVH length unit (auto, m, cm, mm, inch, cmu or metres per unit)")
+      ->capture_default_str();
+  t->add_option("--capture-fps", o->motion.fps, "Motion source: capture rate, overriding the file's (0 = the file's)")
+      ->check(CLI::NonNegativeNumber);
+  t->add_option("--asf", o->motion.asf, "Motion source: the ASF skeleton of an .amc (default: the .asf in its folder)");
+  t->add_option("--character", o->motion.character, "Motion source: DeepMimic character file");
+  t->add_option("--rig-mapping", o->motion.rig_mapping, "Motion source: built-in rig table (default: the one that fits)");
+  t->add_option("--take", o->take, "Motion source with several sequences (Human3.6M): e.g. 'S1/Walking 1'");
   t->footer("Examples:\n  reenact transfer dance.mp4 me.mp4 -o me_dancing.mp4 --side-by-side\n"
+            "  reenact transfer ../shared/data/cmu_mocap/bvh_cgspeed/.../05_01.bvh me.mp4 -o me.mp4 --source-range 0:8\n"
             "  reenact transfer dance.mp4 me.mp4 -o out.mp4 --appearance-model me.pt --at 2.5s --debug dbg/");
   t->callback([o, &global, &run] { run = [o, &global] { return run_transfer(*o, global); }; });
 }

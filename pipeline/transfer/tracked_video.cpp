@@ -117,6 +117,27 @@ int64_t first_confident_frame(const TrackedVideo& v, float min_visibility) {
   return -1;
 }
 
+int64_t default_start_frame(const TrackedVideo& v) {
+  const int64_t first = first_confident_frame(v);
+  if (first >= 0) return first;
+  int64_t best = -1;
+  double best_score = 0;
+  for (size_t t = 0; t < v.joints.size(); ++t) {
+    if (!v.joints[t]) continue;
+    const auto& k = *v.joints[t];
+    const bool inside = std::all_of(k.px.begin(), k.px.end(), [&](const Eigen::Vector2f& p) {
+      return p.x() >= 0 && p.y() >= 0 && p.x() < v.width && p.y() < v.height;
+    });
+    double mean = 0;
+    for (float x : k.visibility) mean += x / 17;
+    if (inside && mean > best_score) best = static_cast<int64_t>(t), best_score = mean;
+  }
+  if (best >= 0)
+    spdlog::info("'{}': no frame shows all 17 joints confidently; starting from frame {} (mean visibility {:.2f})",
+                 v.video, best, best_score);
+  return best;
+}
+
 TrackedVideo track_video(const std::string& video, const TrackingRequest& r, const FrameProgress& progress) {
   io::VideoReader reader(video);  // a missing or corrupt video fails here, before any model loads
   const std::string config_text = r.config_path.empty() ? "" : read_text(r.config_path);

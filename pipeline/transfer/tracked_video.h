@@ -63,5 +63,9 @@ std::string text_hash(const std::string& text);
 
 // First frame whose 17 joints are all visible with visibility > min_visibility; -1 if none.
 int64_t first_confident_frame(const TrackedVideo& v, float min_visibility = 0.5f);
+// The default start posture: the first confident frame; else (a side view hides half the body
+// from the landmark model's visibility) the frame with the highest mean visibility among those
+// whose 17 joints all lie inside the picture; -1 if no frame has its whole body inside.
+int64_t default_start_frame(const TrackedVideo& v);
 
 }  // namespace reenact::pipeline

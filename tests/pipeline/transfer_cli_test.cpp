@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -237,6 +238,52 @@ TEST(TransferCli, BadInputsFailClearlyAndLeaveNothing) {
   EXPECT_EQ(r.exit_code, 5) << r.err;
   EXPECT_NE(r.err.find("corrupt.pt"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out));
+}
+
+// Motion-capture sources (issue 15): a CMU BVH hop and a CMU ASF/AMC walk onto the target video.
+// The output's length follows the source's (range), and each result's behavior code is closer
+// to its own source's than to the other source's.
+TEST(TransferCli, MotionCaptureSourcesDriveTheTargetPerson) {
+  Clips c;
+  const std::string cmu = test::data_file("cmu_mocap");
+  const std::string bvh = cmu + "/bvh_cgspeed/131_03.bvh", amc = cmu + "/asf_amc/02/02_01.amc";
+  auto transfer = [&](const std::string& src, const std::string& range, const std::string& name) {
+    return parse(c.run("transfer " + shell_quote(src) + " " + shell_quote(c.target) + " --source-range " + range +
+                       " --appearance-model " + shell_quote(shipped_model()) + " --side-by-side --json --debug " +
+                       shell_quote(c.dir.file(name)) + " -o " + shell_quote(c.dir.file(name + ".mp4"))));
+  };
+  const json hop = transfer(bvh, "2:6.2", "hop");  // 4.2 s: two 2 s windows
+  const json walk = transfer(amc, "1:3.2", "walk");  // 2.2 s: one window
+  ASSERT_FALSE(hop.empty());
+  ASSERT_FALSE(walk.empty());
+  EXPECT_EQ(hop["source"]["format"], "bvh");
+  EXPECT_EQ(walk["source"]["format"], "asf/amc");
+  EXPECT_EQ(hop["frames"], 120);  // 2 windows = 4 s at 29.97 fps
+  EXPECT_EQ(walk["frames"], 60);
+  io::VideoReader sbs(c.dir.file("hop.mp4"));
+  EXPECT_GT(sbs.frame_width(), 2 * sbs.frame_height());  // skeleton | target | result
+
+  auto mu = [&](const std::string& name, const char* which) {
+    std::ifstream in(c.dir.file(name) + "/run.json");
+    return json::parse(in)["windows"][0][which].get<std::vector<double>>();
+  };
+  auto dist = [](const std::vector<double>& a, const std::vector<double>& b) {
+    double d = 0;
+    for (size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
+    return std::sqrt(d);
+  };
+  const double hop_own = dist(mu("hop", "result_mu"), mu("hop", "source_mu"));
+  const double walk_own = dist(mu("walk", "result_mu"), mu("walk", "source_mu"));
+  EXPECT_NEAR(hop_own, hop["windows"][0]["d_beta"].get<double>(), 1e-6);
+  EXPECT_LT(hop_own, dist(mu("hop", "result_mu"), mu("walk", "source_mu")));
+  EXPECT_LT(walk_own, dist(mu("walk", "result_mu"), mu("hop", "source_mu")));
+
+  // Not motion: a text file named like a DeepMimic motion.
+  std::ofstream(c.dir.file("notes.txt")) << "shopping list: milk\n";
+  const auto r = c.run("transfer " + shell_quote(c.dir.file("notes.txt")) + " " + shell_quote(c.target) + " -o " +
+                       shell_quote(c.dir.file("x.mp4")));
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("notes.txt"), std::string::npos) << r.err;
 }
 
 TEST(TransferCli, CtrlCMidRunExits130AndLeavesNoPartialOutput) {
