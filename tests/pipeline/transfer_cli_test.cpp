@@ -241,21 +241,22 @@ TEST(TransferCli, BadInputsFailClearlyAndLeaveNothing) {
 }
 
 // Motion-capture sources (issue 15): a CMU BVH hop and a CMU ASF/AMC walk onto the target video.
-// The output's length follows the source's (range), and each result's behavior code is closer
-// to its own source's than to the other source's.
+// The output's length follows the source's (range), and each result's behavior code is much
+// closer to its own source's than to an unrelated clip's (a CMU punch).
 TEST(TransferCli, MotionCaptureSourcesDriveTheTargetPerson) {
   Clips c;
   const std::string cmu = test::data_file("cmu_mocap");
-  const std::string bvh = cmu + "/bvh_cgspeed/131_03.bvh", amc = cmu + "/asf_amc/02/02_01.amc";
   auto transfer = [&](const std::string& src, const std::string& range, const std::string& name) {
-    return parse(c.run("transfer " + shell_quote(src) + " " + shell_quote(c.target) + " --source-range " + range +
+    return parse(c.run("transfer " + shell_quote(cmu + src) + " " + shell_quote(c.target) + " --source-range " + range +
                        " --appearance-model " + shell_quote(shipped_model()) + " --side-by-side --json --debug " +
                        shell_quote(c.dir.file(name)) + " -o " + shell_quote(c.dir.file(name + ".mp4"))));
   };
-  const json hop = transfer(bvh, "2:6.2", "hop");  // 4.2 s: two 2 s windows
-  const json walk = transfer(amc, "1:3.2", "walk");  // 2.2 s: one window
+  const json hop = transfer("/bvh_cgspeed/131_03.bvh", "2:6.2", "hop");  // 4.2 s: two 2 s windows
+  const json walk = transfer("/asf_amc/02/02_02.amc", "0.2:2.4", "walk");  // 2.2 s: one window
+  const json punch = transfer("/asf_amc/02/02_05.amc", "1:3.2", "punch");
   ASSERT_FALSE(hop.empty());
   ASSERT_FALSE(walk.empty());
+  ASSERT_FALSE(punch.empty());
   EXPECT_EQ(hop["source"]["format"], "bvh");
   EXPECT_EQ(walk["source"]["format"], "asf/amc");
   EXPECT_EQ(hop["frames"], 120);  // 2 windows = 4 s at 29.97 fps
@@ -272,11 +273,12 @@ TEST(TransferCli, MotionCaptureSourcesDriveTheTargetPerson) {
     for (size_t i = 0; i < a.size(); ++i) d += (a[i] - b[i]) * (a[i] - b[i]);
     return std::sqrt(d);
   };
-  const double hop_own = dist(mu("hop", "result_mu"), mu("hop", "source_mu"));
-  const double walk_own = dist(mu("walk", "result_mu"), mu("walk", "source_mu"));
-  EXPECT_NEAR(hop_own, hop["windows"][0]["d_beta"].get<double>(), 1e-6);
-  EXPECT_LT(hop_own, dist(mu("hop", "result_mu"), mu("walk", "source_mu")));
-  EXPECT_LT(walk_own, dist(mu("walk", "result_mu"), mu("hop", "source_mu")));
+  for (const char* name : {"hop", "walk"}) {
+    const double own = dist(mu(name, "result_mu"), mu(name, "source_mu"));
+    const double unrelated = dist(mu(name, "result_mu"), mu("punch", "source_mu"));
+    EXPECT_LT(own, 0.6 * unrelated) << name;
+  }
+  EXPECT_NEAR(dist(mu("hop", "result_mu"), mu("hop", "source_mu")), hop["windows"][0]["d_beta"].get<double>(), 1e-6);
 
   // Not motion: a text file named like a DeepMimic motion.
   std::ofstream(c.dir.file("notes.txt")) << "shopping list: milk\n";
