@@ -34,7 +34,7 @@ void Renderer::set_appearance(const std::vector<cv::Mat>& crops, const std::vect
 std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& poses, int batch) {
   const bool branch = model_->options.network.appearance_branch;
   if (branch && code_->z.empty()) throw Error(ErrorCode::kInternal, "Renderer::render before set_appearance");
-  torch::NoGradGuard no_grad;
+  c10::InferenceMode inference;  // no autograd bookkeeping at all (NoGradGuard still tracks versions)
   std::vector<RenderedCrop> out;
   for (size_t i = 0; i < poses.size(); i += batch) {
     const size_t n = std::min(poses.size() - i, static_cast<size_t>(batch));

@@ -26,8 +26,11 @@ run() {  # NAME ARGS...: one timed transfer; its JSON summary and GNU time's rep
   /usr/bin/time -v -o "$work/$name.time" "$build/pipeline/reenact" -q --threads "$threads" transfer "$src" "$tgt" \
     -o "$work/$name.mp4" --json "$@" > "$work/$name.json"
 }
-rm -rf "$work/cache"
-run fit --fit-appearance "$fit_min"
+# REUSE_FIT=1: keep an earlier fit run (its cached model and numbers) and time only cold and warm.
+if [ "${REUSE_FIT:-0}" != 1 ] || [ ! -s "$work/fit.json" ]; then
+  rm -rf "$work/cache"
+  run fit --fit-appearance "$fit_min"
+fi
 rm -rf "$work/cache/reenact/tracks"
 run cold
 run warm
@@ -42,13 +45,15 @@ for name in ("fit", "cold", "warm"):
     rss = int(re.search(r"Maximum resident set size \(kbytes\): (\d+)", t).group(1)) / 1024 ** 2
     rows.append((name, j, rss))
 stages = ["source_pose", "target_pose", "behavior", "appearance", "render_encode", "total"]
+details = ["render_network", "composite", "encode"]
 dur = rows[0][1]["duration_s"]
 print(f"output: {rows[0][1]['frames']} frames, {rows[0][1]['width']}x{rows[0][1]['height']}, {dur:.2f} s; "
       f"appearance fit: {rows[0][1]['appearance'].get('steps')} steps")
-print("| run | " + " | ".join(stages) + " | x real time | peak RSS |")
-print("|---" * (len(stages) + 3) + "|")
+print("| run | " + " | ".join(stages) + " | x real time | peak RSS | render: network / composite / encode |")
+print("|---" * (len(stages) + 4) + "|")
 for name, j, rss in rows:
     s = j["seconds"]
+    d = s.get("detail", {})
     print(f"| {name} | " + " | ".join(f"{s.get(k, 0):.1f}" for k in stages) +
-          f" | {s['total'] / dur:.2f}x | {rss:.2f} GB |")
+          f" | {s['total'] / dur:.2f}x | {rss:.2f} GB | " + " / ".join(f"{d.get(k, float('nan')):.1f}" for k in details) + " |")
 PY

@@ -64,9 +64,12 @@ class Timings {
     const double s = std::chrono::duration<double>(Clock::now() - since).count();
     stages_.emplace_back(stage, s);
   }
+  // A part of a stage, reported beside it (not added to the total).
+  void detail(const std::string& stage, double seconds) { details_.emplace_back(stage, seconds); }
   json to_json() const {
     json j = json::object();
     for (const auto& [k, v] : stages_) j[k] = std::round(v * 100) / 100;
+    for (const auto& [k, v] : details_) j["detail"][k] = std::round(v * 100) / 100;
     return j;
   }
   double total() const {
@@ -76,7 +79,7 @@ class Timings {
   }
 
  private:
-  std::vector<std::pair<std::string, double>> stages_;
+  std::vector<std::pair<std::string, double>> stages_, details_;
 };
 
 // Bad output paths fail before minutes of work.
@@ -321,6 +324,7 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   w.audio_from = audio_file(o);
   std::optional<io::VideoWriter> writer;
   cv::Size size;
+  double encode_s = 0;
   ProgressBar bar("render", T, progress_wanted(job.g.quiet));
   for (int64_t first = 0; first < T; first += o.batch) {
     std::vector<std::vector<ComposedFrame>> batch;
@@ -347,7 +351,9 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
         size = frame.size();
         writer.emplace(o.out, frame.cols, frame.rows, w);
       }
+      const auto te = Clock::now();
       writer->write(frame);
+      encode_s += std::chrono::duration<double>(Clock::now() - te).count();
       if (debug) {
         const ComposedFrame& c = batch.front()[i];
         DebugFrame d;
@@ -366,8 +372,15 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
     }
   }
   bar.finish();
+  const auto tc = Clock::now();
   writer->close();
+  encode_s += std::chrono::duration<double>(Clock::now() - tc).count();
   timings.add("render_encode", t0);
+  double network = 0, composite = 0;
+  for (const Compositor& c : comps) network += c.network_seconds(), composite += c.composite_seconds();
+  timings.detail("render_network", network);
+  timings.detail("composite", composite);
+  timings.detail("encode", encode_s);
   return size;
 }
 
@@ -564,6 +577,9 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("--debug", o.debug, "Folder for frame-by-frame debugging: panels per frame, run.json, index.html");
   c->add_flag("--check-pose", o.check_pose, "Re-detect the pose in the output and report how well it follows the "
                                             "rendered poses (in the JSON summary)");
+  c->add_option("--render-batch", o.batch, "Crops per renderer call (speed / memory trade-off)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 64));
   c->add_option("--pose-model", o.pose_model, "BlazePose landmark model: lite, full, heavy")
       ->capture_default_str()
       ->check(CLI::IsMember({"lite", "full", "heavy"}));

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <chrono>
 #include <cmath>
 
 #include <opencv2/imgproc.hpp>
@@ -91,7 +92,10 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
   const int64_t end = std::min(first + count, frames());
   std::vector<BodyKeypoints> crops;
   for (int64_t t = first; t < end; ++t) crops.push_back(appearance::to_crop(joints_[t], boxes_[t], S));
+  const auto t0 = std::chrono::steady_clock::now();
   std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+  const auto t1 = std::chrono::steady_clock::now();
+  network_s_ += std::chrono::duration<double>(t1 - t0).count();
   std::vector<ComposedFrame> out;
   const appearance::StickmanOptions stick = renderer_->stickman_options();
   for (int64_t t = first; t < end; ++t) {
@@ -110,6 +114,7 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
     cv::merge(ch, f.stickman);
     out.push_back(std::move(f));
   }
+  composite_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   return out;
 }
 

@@ -60,8 +60,11 @@ class Compositor {
   // Frames [first, first + count) (clipped to frames()), rendered as one batch.
   std::vector<ComposedFrame> compose(int64_t first, int64_t count);
   const std::vector<appearance::CropBox>& boxes() const { return boxes_; }
+  double network_seconds() const { return network_s_; }   // in the renderer
+  double composite_seconds() const { return composite_s_; }  // pasting, stickman pictures
 
  private:
+  double network_s_ = 0, composite_s_ = 0;
   std::shared_ptr<appearance::Renderer> renderer_;
   cv::Mat plate_;
   std::vector<appearance::BodyKeypoints> joints_;

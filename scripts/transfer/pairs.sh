@@ -9,10 +9,13 @@ set -euo pipefail
 cd "$(dirname "$0")/../.."
 V=../shared/data/videos
 OUT=${1:-eval-transfer}
+C=../shared/data/cmu_mocap
 M=models/appearance/default.pt
 PAIRS=${PAIRS:-"walk_to_aerobics:$V/sports2d_demo4_walk_sideview.mp4:$V/romp_sample_video2_aerobics.mp4:--appearance-model,$M
 dance_to_aerobics:$V/musepose_dance.mp4:$V/romp_sample_video2_aerobics.mp4:--appearance-model,$M
-streetdance_to_aerobics:$V/openpose_video.avi:$V/romp_sample_video2_aerobics.mp4:--appearance-model,$M"}
+streetdance_to_aerobics:$V/openpose_video.avi:$V/romp_sample_video2_aerobics.mp4:--appearance-model,$M
+cmu_walk_to_aerobics:$C/asf_amc/02/02_02.amc:$V/romp_sample_video2_aerobics.mp4:--appearance-model,$M
+cmu_salsa_to_aerobics:$C/bvh_salsa_60_61/60_01_scaled.bvh:$V/romp_sample_video2_aerobics.mp4:--appearance-model,$M,--capture-fps,60,--source-range,0:10"}
 export OMP_WAIT_POLICY=passive
 mkdir -p "$OUT"
 for p in $PAIRS; do
