@@ -104,4 +104,4 @@ if [ ! -f "$build_dir/build.ninja" ]; then
 fi
 # Two cores and ~1 GB per torch TU: keep the job count at the core count.
 cmake --build "$build_dir" -j "$(nproc)"
-say "built $build_dir/reenact"
+say "built $build_dir/pipeline/reenact"
