@@ -48,6 +48,7 @@ void DebugWriter::set_sizes(int sw, int sh, int tw, int th) { sizes_[0] = sw, si
 void DebugWriter::add(const DebugFrame& f) {
   const cv::Mat* images[6] = {&f.source, &f.skeleton, &f.stickman, &f.crop, &f.alpha, &f.composite};
   for (int p = 0; p < 6; ++p) {
+    if (frames_ == 0 && !images[p]->empty()) present_.push_back(panels[p]);
     if (images[p]->empty()) continue;
     cv::Mat img = *images[p];
     if (img.rows > max_h_) {
@@ -66,7 +67,7 @@ void DebugWriter::add(const DebugFrame& f) {
 void DebugWriter::finish(const nlohmann::json& run) {
   write_text_file(run.dump(2) + "\n", fs::path(part_) / "run.json");
   nlohmann::json data = {{"frames", frames_},
-                         {"panels", std::vector<std::string>(panels, panels + 6)},
+                         {"panels", present_},
                          {"source_size", {sizes_[0], sizes_[1]}},
                          {"target_size", {sizes_[2], sizes_[3]}},
                          {"source_joints", source_xy_},
@@ -173,7 +174,7 @@ const char* debug_viewer_html() {
     document.getElementById("frame").textContent = String(frame);
     D.panels.forEach((p) => { imgs[p].src = "frames/" + pad(frame) + "_" + p + ".png"; });
     const w = (D.run.windows || []).find((w) => frame >= w.first_output_frame && frame < w.end_output_frame);
-    document.getElementById("dbeta").textContent = w ? "window " + w.index + ", d_beta " + w.d_beta.toFixed(3) : "";
+    document.getElementById("dbeta").textContent = !w ? "" : "window " + w.index + (w.d_beta == null ? "" : ", d_beta " + w.d_beta.toFixed(3));
     plot("plot-result", "re-enacted", D.result_joints, D.target_size);
     plot("plot-source", "source", D.source_joints, D.source_size);
   }

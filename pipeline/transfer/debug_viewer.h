@@ -39,8 +39,9 @@ class DebugWriter {
   DebugWriter(const DebugWriter&) = delete;
   DebugWriter& operator=(const DebugWriter&) = delete;
 
-  // Frames in order from 0. Image sizes of the source and target (for the trajectory plots).
+  // Frames in order from 0, each with the panels frame 0 had (an empty one is skipped).
   void add(const DebugFrame& frame);
+  // Image sizes of the source and target (for the trajectory plots).
   void set_sizes(int source_w, int source_h, int target_w, int target_h);
   // Writes run.json, data.js and index.html and renames DIR.part to DIR.
   void finish(const nlohmann::json& run);
@@ -51,6 +52,7 @@ class DebugWriter {
   int max_h_;
   int64_t frames_ = 0;
   int sizes_[4] = {1, 1, 1, 1};
+  std::vector<std::string> present_;  // the panels frame 0 has (sample: no source)
   nlohmann::json source_xy_ = nlohmann::json::array(), result_xy_ = nlohmann::json::array();
   bool finished_ = false;
 };

@@ -166,14 +166,27 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
 TEST(TransferCli, SampleRendersAGridOfNewBehaviours) {
   Clips c;
   const std::string out = c.dir.file("samples.mp4");
+  const std::string dbg = c.dir.file("dbg");
   const json j = parse(c.run("sample " + shell_quote(c.target) + " -n 4 --from prior --seed 3 --appearance-model " +
-                             shell_quote(shipped_model()) + " --json -o " + shell_quote(out)));
+                             shell_quote(shipped_model()) + " --json --debug " + shell_quote(dbg) + " -o " +
+                             shell_quote(out)));
   ASSERT_FALSE(j.empty());
   EXPECT_EQ(j["samples"], 4);
   EXPECT_EQ(j["frames"], 60);
   io::VideoReader reader(out);
   EXPECT_EQ(reader.frame_width(), 2 * (426 / 2 / 2 * 2));  // 2 x 2 cells of half size
   EXPECT_EQ(reader.frame_height(), 2 * 120);
+  // No source: the viewer shows the other five panels, without a missing image.
+  EXPECT_FALSE(fs::exists(fs::path(dbg) / "frames/00000_source.png"));
+  const auto browser = test::run_command("node " + shell_quote(std::string(REENACT_SOURCE_DIR) +
+                                                               "/tests/viewer/check_viewer.mjs") + " " +
+                                         shell_quote(dbg) + " " + shell_quote(c.dir.file("shot.png")));
+  ASSERT_EQ(browser.exit_code, 0) << browser.err;
+  const json b = json::parse(browser.out);
+  EXPECT_TRUE(b["console_errors"].empty()) << b.dump();
+  EXPECT_TRUE(b["page_errors"].empty()) << b.dump();
+  EXPECT_EQ(b["stepped"]["panels"].size(), 5u);
+  EXPECT_EQ(b["stepped"]["frame"], "10");
 }
 
 // A model fitted to the target (here from a tiny fresh model, 0.1 min) is cached: the second run

@@ -18,7 +18,12 @@ try {
   const page = await browser.newPage({ viewport: { width: 1800, height: 1200 }, deviceScaleFactor: 1 });
   page.on("console", (m) => { if (m.type() === "error") out.console_errors.push(m.text()); });
   page.on("pageerror", (e) => out.page_errors.push(String(e)));
-  page.on("requestfailed", (r) => out.console_errors.push("failed to load " + r.url()));
+  // A load the page itself superseded (the next frame's src set before the last arrived) is
+  // aborted, not failed; anything else (a missing file) counts.
+  page.on("requestfailed", (r) => {
+    const why = r.failure() ? r.failure().errorText : "";
+    if (why !== "net::ERR_ABORTED") out.console_errors.push("failed to load " + r.url() + " (" + why + ")");
+  });
   await page.goto(pathToFileURL(path.resolve(dir, "index.html")).href, { waitUntil: "load" });
   const state = () => page.evaluate(() => ({
     frame: document.getElementById("frame").textContent,
