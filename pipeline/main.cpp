@@ -16,7 +16,6 @@ extern "C" {
 
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/interrupt.h"
 #include "pipeline/process_settings.h"
 
 namespace {
@@ -86,7 +85,6 @@ int main(int argc, char** argv) {
   try {
     setup_logging(global);
     reenact::pipeline::apply_process_settings(global.threads);
-    reenact::pipeline::install_interrupt_handler();
     return run();
   } catch (const Error& e) {
     std::cerr << "reenact: error: " << e.what() << "\n";

@@ -474,6 +474,7 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
 }
 
 int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
+  install_interrupt_handler();  // this command polls for Ctrl-C at every frame
   const auto t0 = Clock::now();
   check_output(o.out);
   if (o.check_pose && o.side_by_side)
@@ -512,6 +513,7 @@ int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
 }
 
 int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
+  install_interrupt_handler();
   const auto t0 = Clock::now();
   check_output(o.out);
   if (o.check_pose && (o.side_by_side || o.count > 1))
