@@ -11,6 +11,7 @@ add_library(reenact_io
   pose_sequence.cpp
   npz.cpp
   bvh.cpp
+  bvh_writer.cpp
   rig_mapping.cpp
   asf_amc.cpp
   detail/asf_parser.cpp

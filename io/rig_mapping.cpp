@@ -86,6 +86,13 @@ const std::map<std::string, std::function<RigMapping()>>& tables() {
        }},
       // Original CMU ASF/AMC and DeepMimic's humanoid3d: tables beside their readers.
       {"cmu_asf", [] { return cmu_asf_mapping(); }},
+      // reenact's own BVH export (io/bvh_writer.h): the 17 joints under their own names.
+      {"reenact17", [] {
+         RigMapping m;
+         m.name = "reenact17";
+         for (const std::string& name : Skeleton::h36m17().joints()) m.joints.push_back({{{name, 1.0f}}});
+         return m;
+       }},
       {"deepmimic", [] { return deepmimic_mapping(); }},
   };
   return kTables;

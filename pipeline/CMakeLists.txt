@@ -7,6 +7,7 @@ add_library(reenact_pipeline
   cli/info.cpp
   cli/frames.cpp
   cli/motion.cpp
+  cli/bvh_options.cpp
   cli/dataset.cpp
   cli/pose.cpp
   pose_overlay.cpp

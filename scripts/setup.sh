@@ -4,6 +4,7 @@
 #
 #   scripts/setup.sh            install what is missing, then configure and build
 #   scripts/setup.sh --deps     install only (packages + models), no build
+#   scripts/setup.sh --blender  also Blender (optional: the BVH export test imports into it; ~90 MB)
 #
 # Runs as root, or with sudo when not root. Safe to run again: each step checks first.
 set -euo pipefail
@@ -11,8 +12,14 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build_dir=${REENACT_BUILD_DIR:-$root/build}
 models_dir=${REENACT_MODELS_DIR:-$root/models}
-only_deps=0
-[ "${1:-}" = "--deps" ] && only_deps=1
+only_deps=0 with_blender=0
+for arg in "$@"; do
+  case $arg in
+    --deps) only_deps=1 ;;
+    --blender) with_blender=1 ;;
+    *) echo "usage: scripts/setup.sh [--deps] [--blender]" >&2; exit 2 ;;
+  esac
+done
 
 say() { printf '[setup] %s\n' "$*" >&2; }
 as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
@@ -30,6 +37,7 @@ packages=(
   python3-numpy python3-torch
   chromium
 )
+[ $with_blender = 1 ] && packages+=(blender)
 # Node.js ships npm itself on some machines (NodeSource), where Debian's npm conflicts with it.
 command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()

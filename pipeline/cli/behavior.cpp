@@ -5,11 +5,13 @@
 
 #include <algorithm>
 #include <cctype>
+#include <filesystem>
 #include <memory>
 
 #include "behavior/reenactment.h"
 #include "io/error.h"
 #include "io/npz.h"
+#include "pipeline/cli/bvh_options.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/skeleton_render.h"
 
@@ -19,6 +21,8 @@ namespace {
 struct BehaviorCliOptions {
   std::string model = behavior::default_model_path();
   std::string source, target, input, out, render;
+  std::string bvh;  // also write the result as BVH here
+  BvhWriteOptions bvh_options;
   int count = 10;
   int windows = 1;
   std::string from = "flow";
@@ -41,13 +45,26 @@ FileFrame parse_file_frame(const std::string& arg) {
   return {arg, 0};
 }
 
+// "out.bvh", 3 -> "out_3.bvh".
+std::string numbered_path(const std::string& path, int k) {
+  const std::filesystem::path p(path);
+  return (p.parent_path() / (p.stem().string() + "_" + std::to_string(k) + p.extension().string())).string();
+}
+
 void maybe_render(const PoseSequence& seq, const std::string& path) {
   if (path.empty()) return;
   render_video(seq, path, RenderOptions{});
   spdlog::info("rendered '{}'", path);
 }
 
+// Before any work: a --bvh path must name a .bvh (the options are checked by CLI11).
+void check_bvh_path(const std::string& path) {
+  if (!path.empty() && std::filesystem::path(path).extension() != ".bvh")
+    throw Error(ErrorCode::kUsage, "--bvh '" + path + "': the file name must end in .bvh");
+}
+
 int run_transfer(const BehaviorCliOptions& o) {
+  check_bvh_path(o.bvh);
   behavior::BehaviorModel model = behavior::load_behavior_model(o.model);
   const PoseSequence source = load_pose_sequence(o.source);
   const FileFrame t = parse_file_frame(o.target);
@@ -57,10 +74,12 @@ int run_transfer(const BehaviorCliOptions& o) {
   spdlog::info("wrote '{}': {} frames at {} Hz, behavior of '{}' from '{}' frame {}", o.out, out.frames, out.fps, o.source,
                t.file, t.frame);
   maybe_render(out, o.render);
+  if (!o.bvh.empty()) write_bvh_logged(out, o.bvh, o.bvh_options);
   return 0;
 }
 
 int run_sample(const BehaviorCliOptions& o) {
+  check_bvh_path(o.bvh);
   behavior::BehaviorModel model = behavior::load_behavior_model(o.model);
   const FileFrame t = parse_file_frame(o.target);
   const PoseSequence target = load_pose_sequence(t.file);
@@ -75,6 +94,8 @@ int run_sample(const BehaviorCliOptions& o) {
   spdlog::info("wrote '{}': {} samples ({}) of {} frames from '{}' frame {}", o.out, samples.size(), o.from,
                samples.front().frames, t.file, t.frame);
   maybe_render(samples.front(), o.render);
+  for (size_t k = 0; !o.bvh.empty() && k < samples.size(); ++k)
+    write_bvh_logged(samples[k], samples.size() == 1 ? o.bvh : numbered_path(o.bvh, static_cast<int>(k)), o.bvh_options);
   return 0;
 }
 
@@ -121,6 +142,8 @@ void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run) {
   t->add_option("-o,--out", o->out, "Output pose sequence (.npz)")->required();
   t->add_option("--render", o->render, "Also render the result as a skeleton video (.mp4)");
   t->add_flag("--raw", o->raw, "Keep the model's raw joint positions (default: the target's bone lengths are kept)");
+  t->add_option("--bvh", o->bvh, "Also write the result as BVH (.bvh)");
+  add_bvh_options(t, o->bvh_options);
   t->footer("Example:\n  reenact behavior transfer --source dance.npz --target me.npz:30 -o me_dancing.npz --render me.mp4");
   t->callback([o, &run] { run = [o] { return run_transfer(*o); }; });
 
@@ -136,6 +159,8 @@ void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run) {
   s->add_option("-o,--out", o->out, "Output .npz: sample 0 as a pose sequence, all in 'samples' [N, T, 17, 3]")->required();
   s->add_option("--render", o->render, "Also render sample 0 as a skeleton video (.mp4)");
   s->add_flag("--raw", o->raw, "Keep the model's raw joint positions (default: the target's bone lengths are kept)");
+  s->add_option("--bvh", o->bvh, "Also write the samples as BVH: this file for one, FILE_0.bvh, FILE_1.bvh, ... for several");
+  add_bvh_options(s, o->bvh_options);
   s->footer("Example:\n  reenact behavior sample --target me.npz -n 10 -o samples.npz");
   s->callback([o, &run] { run = [o] { return run_sample(*o); }; });
 

@@ -12,6 +12,7 @@
 #include "io/error.h"
 #include "io/motion.h"
 #include "io/motion_file.h"
+#include "pipeline/cli/bvh_options.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/progress.h"
 #include "pipeline/skeleton_render.h"
@@ -30,6 +31,7 @@ struct MotionOptions {
   bool json = false;
   std::string take;       // Human3.6M: "S1/Walking 1" (one of several sequences)
   RenderOptions render;
+  BvhWriteOptions bvh;    // output .bvh
 };
 
 void add_read_options(CLI::App* cmd, MotionOptions& o) {
@@ -98,6 +100,13 @@ int run_convert(const MotionOptions& o) {
   if (seqs.size() > 1)
     throw Error(ErrorCode::kUsage, "'" + o.file + "' holds " + std::to_string(seqs.size()) +
                                        " sequences; choose one with --take (see reenact motion info)");
+  if (fs::path(o.out).extension() == ".bvh") {
+    if (o.raw) throw Error(ErrorCode::kUsage, "--raw and a .bvh output: BVH export writes the 17-joint body");
+    write_bvh_logged(seqs[0], o.out, o.bvh);
+    return 0;
+  }
+  if (fs::path(o.out).extension() != ".npz")
+    throw Error(ErrorCode::kUsage, "output '" + o.out + "': use .npz (pose sequence) or .bvh");
   save_pose_sequence(seqs[0], o.out);
   spdlog::info("wrote '{}': {} frames at {:g} fps, {} joints", o.out, seqs[0].frames, seqs[0].fps, seqs[0].joints());
   return 0;
@@ -127,14 +136,17 @@ void add_motion(CLI::App& app, const GlobalOptions& global, Run& run) {
   info->footer("Example:\n  reenact motion info ../shared/data/cmu_mocap/bvh_cgspeed/01_01.bvh");
   info->callback([o, &run] { run = [o] { return run_info(*o); }; });
 
-  CLI::App* convert = motion->add_subcommand("convert", "Write a motion as a 17-joint PoseSequence .npz (metres, y up)");
+  CLI::App* convert = motion->add_subcommand("convert", "Write a motion as a 17-joint PoseSequence .npz (metres, y up) "
+                                                        "or as a BVH (.bvh)");
   add_read_options(convert, *o);
   convert->add_option("-o,--out", o->out, "Output .npz")->required();
   convert->add_option("--fps", o->fps, "Resample to this rate in Hz (0 = keep the capture rate)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
-  convert->add_flag("--raw", o->raw, "Keep the rig's own joints instead of the H36M-17 body");
-  convert->footer("Example:\n  reenact motion convert ../shared/data/cmu_mocap/bvh_salsa_60_61/60_01_scaled.bvh "
-                  "--capture-fps 60 --fps 25 -o salsa.npz");
+  convert->add_flag("--raw", o->raw, "Keep the rig's own joints instead of the H36M-17 body (.npz only)");
+  add_bvh_options(convert, o->bvh);
+  convert->footer("Examples:\n  reenact motion convert ../shared/data/cmu_mocap/bvh_salsa_60_61/60_01_scaled.bvh "
+                  "--capture-fps 60 --fps 25 -o salsa.npz\n"
+                  "  reenact motion convert walk_track.npz -o walk.bvh --up z   (for Blender's Z-up import)");
   convert->callback([o, &run] { run = [o] { return run_convert(*o); }; });
 
   CLI::App* render = motion->add_subcommand("render", "Render the 3D skeleton to a video, camera framing the motion");
