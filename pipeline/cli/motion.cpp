@@ -139,7 +139,7 @@ void add_motion(CLI::App& app, const GlobalOptions& global, Run& run) {
   CLI::App* convert = motion->add_subcommand("convert", "Write a motion as a 17-joint PoseSequence .npz (metres, y up) "
                                                         "or as a BVH (.bvh)");
   add_read_options(convert, *o);
-  convert->add_option("-o,--out", o->out, "Output .npz")->required();
+  convert->add_option("-o,--out", o->out, "Output: .npz (pose sequence) or .bvh")->required();
   convert->add_option("--fps", o->fps, "Resample to this rate in Hz (0 = keep the capture rate)")
       ->check(CLI::NonNegativeNumber)->capture_default_str();
   convert->add_flag("--raw", o->raw, "Keep the rig's own joints instead of the H36M-17 body (.npz only)");
