@@ -27,6 +27,9 @@ add_library(reenact_pipeline
   transfer/appearance_fit.cpp
   transfer/debug_viewer.cpp
   cli/transfer.cpp
+  batch/batch_jobs.cpp
+  batch/batch_runner.cpp
+  cli/batch.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_pipeline

@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   app.add_flag("-q,--quiet", global.quiet, "No progress bar; warnings and errors only");
   app.set_version_flag("--version", version_text);
   app.footer("Run 'reenact <command> --help' for a command's options.\n"
-             "Exit codes: 0 ok, 2 usage, 3 input, 4 config, 5 model, 6 no person, 7 output, 70 internal, 130 interrupted.");
+             "Exit codes: 0 ok, 2 usage, 3 input, 4 config, 5 model, 6 no person, 7 output, 9 some batch jobs failed, 70 internal, 130 interrupted.");
   reenact::pipeline::add_transfer(app, global, run);
   reenact::pipeline::add_sample(app, global, run);
   reenact::pipeline::add_info(app, global, run);
@@ -71,6 +71,7 @@ int main(int argc, char** argv) {
   reenact::pipeline::add_behavior(app, global, run);
   reenact::pipeline::add_eval(app, global, run);
   reenact::pipeline::add_appearance(app, global, run);
+  reenact::pipeline::add_batch(app, global, run);
 
   try {
     app.parse(argc, argv);

@@ -33,5 +33,6 @@ void add_train_appearance(CLI::App& train, const GlobalOptions& global, Run& run
 void add_appearance(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_transfer(CLI::App& app, const GlobalOptions& global, Run& run);
 void add_sample(CLI::App& app, const GlobalOptions& global, Run& run);
+void add_batch(CLI::App& app, const GlobalOptions& global, Run& run);
 
 }  // namespace reenact::pipeline
