@@ -36,6 +36,7 @@ packages=(
   libzip-dev zipcmp zipmerge ziptool zlib1g-dev
   python3-numpy python3-torch
   chromium
+  slurm-wlm munge
 )
 [ $with_blender = 1 ] && packages+=(blender)
 # Node.js ships npm itself on some machines (NodeSource), where Debian's npm conflicts with it.

@@ -10,3 +10,8 @@ add_subdirectory(pose)
 add_subdirectory(behavior)
 add_subdirectory(appearance)
 add_subdirectory(pipeline)
+
+# A real one-node Slurm cluster on this machine (slurm-wlm and munge from scripts/setup.sh): a
+# 4-task array over `reenact batch`, outputs checked against an unsharded run (~1.5 min).
+add_test(NAME slurm_local_cluster COMMAND ${CMAKE_SOURCE_DIR}/scripts/slurm/test_local_cluster.sh ${CMAKE_BINARY_DIR})
+set_tests_properties(slurm_local_cluster PROPERTIES LABELS slurm TIMEOUT 900 RUN_SERIAL TRUE)
