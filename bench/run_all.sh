@@ -21,3 +21,6 @@ echo
 echo "## Appearance renderer (VUNet): training step and rendering, reenact vs PyTorch"
 # /usr/bin/python3 with python3-torch runs the same network (scripts/bench/appearance_step.py).
 "$build/bench/appearance_bench" --repeats "${REPEATS:-5}"
+echo
+echo "## reenact batch: overhead per job vs a shell loop"
+"$root/bench/batch_bench.sh" 8

@@ -214,7 +214,7 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const BatchRunOptions&
     int wstatus = 0;
     const pid_t pid = waitpid(-1, &wstatus, WNOHANG);
     if (pid <= 0) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
       continue;
     }
     auto it = running.find(pid);
