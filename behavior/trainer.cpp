@@ -51,54 +51,111 @@ std::pair<double, double> evaluate(BehaviorModel& m, const torch::Tensor& x) {
 
 namespace detail {
 
-std::array<double, 4> train_step(BehaviorModel& m, Optimizers& opt, const torch::Tensor& x, bool frozen) {
+namespace {
+
+// This process's rows of a batch of B: [lo, hi).
+std::pair<int64_t, int64_t> slice_of(int64_t B, const DataParallel& p) {
+  return {B * p.rank / p.world, B * (p.rank + 1) / p.world};
+}
+
+// Gradients of `params` (each already of this process's share of the mean loss) summed over the
+// processes; absent gradients count as zero.
+void sync_gradients(const std::vector<torch::Tensor>& params, const DataParallel& p) {
+  if (p.world <= 1) return;
+  std::vector<torch::Tensor> grads;
+  for (const torch::Tensor& w : params) {
+    if (!w.grad().defined()) w.mutable_grad() = torch::zeros_like(w);
+    grads.push_back(w.grad());
+  }
+  p.allreduce_sum(grads);
+}
+
+}  // namespace
+
+std::array<double, 4> train_step(BehaviorModel& m, Optimizers& opt, const torch::Tensor& x_all, bool frozen,
+                                 const DataParallel& parallel) {
   const ObjectiveOptions& o = m.options.objective;
   const int T = m.seq_len();
-  const int64_t B = x.size(0);
+  const int64_t B_all = x_all.size(0);
+  const auto [lo, hi] = slice_of(B_all, parallel);
+  const int64_t B = hi - lo;
+  // This process's share of every batch mean: its gradients and numbers sum to the batch's.
+  const double share = static_cast<double>(B) / static_cast<double>(B_all);
+  const bool empty = B == 0;  // more processes than rows in this (last) batch
+  const torch::Tensor x = x_all.narrow(0, lo, B);
   const torch::Tensor encoded = x.narrow(1, 0, T);
+  // Random draws for the whole batch, in the order one process makes them, then this slice.
+  auto frames = [&] { return torch::randint(0, T, {B_all}, torch::kLong).narrow(0, lo, B); };
+  auto rows = torch::arange(B);
   torch::Tensor mu, logstd;
-  {
+  if (!empty) {
     std::optional<torch::NoGradGuard> no_grad;
     if (frozen) no_grad.emplace();
     std::tie(mu, logstd) = m.net->encode(encoded);
   }
   double psi_mse = 0;
   if (o.disentangle()) {
-    const torch::Tensor mu_fixed = mu.detach();
     for (int s = 0; s < o.posture_steps; ++s) {
-      const torch::Tensor t = torch::randint(0, T, {B}, torch::kLong);
-      const torch::Tensor target = encoded.index({torch::arange(B), t});
-      const torch::Tensor l = F::mse_loss(m.posture->forward(mu_fixed, t), target);
+      const torch::Tensor t = frames();
       opt.psi.zero_grad();
-      l.backward();
+      double l_value = 0;
+      if (!empty) {
+        const torch::Tensor l = F::mse_loss(m.posture->forward(mu.detach(), t), encoded.index({rows, t}));
+        (l * share).backward();
+        l_value = l.item<double>() * share;
+      }
+      sync_gradients(m.posture->parameters(), parallel);
       opt.psi.step();
-      psi_mse += l.item<double>() / o.posture_steps;
+      psi_mse += l_value / o.posture_steps;
     }
   }
-  if (frozen) return {0.0, 0.0, 0.0, psi_mse};
-
-  const torch::Tensor z = o.variational() ? mu + torch::exp(logstd) * torch::randn_like(mu) : mu;
-  const torch::Tensor xhat = m.net->decode(z, x.select(1, 0), T);
-  const torch::Tensor rec = F::mse_loss(xhat, x.narrow(1, 1, T));
-  torch::Tensor loss = o.rec_weight * rec;
-  torch::Tensor kl = torch::zeros({});
-  if (o.variational()) {
-    kl = kl_standard_normal(mu, logstd).mean();
-    loss = loss + (o.objective == Objective::kCvae ? o.kl_weight : m.gamma_kl) * kl;
+  std::array<double, 4> out = {0.0, 0.0, 0.0, psi_mse};
+  if (!frozen) {
+    const torch::Tensor eps = o.variational() ? torch::randn({B_all, m.latent_dim()}).narrow(0, lo, B) : torch::Tensor();
+    const torch::Tensor t_psi = o.disentangle() ? frames() : torch::Tensor();
+    opt.vae.zero_grad();
+    if (!empty) {
+      const torch::Tensor z = o.variational() ? mu + torch::exp(logstd) * eps : mu;
+      const torch::Tensor xhat = m.net->decode(z, x.select(1, 0), T);
+      const torch::Tensor rec = F::mse_loss(xhat, x.narrow(1, 1, T));
+      torch::Tensor loss = o.rec_weight * rec;
+      torch::Tensor kl = torch::zeros({});
+      if (o.variational()) {
+        kl = kl_standard_normal(mu, logstd).mean();
+        loss = loss + (o.objective == Objective::kCvae ? o.kl_weight : m.gamma_kl) * kl;
+      }
+      if (o.disentangle()) {
+        // −γ_C Σ min(L_ψ, c): the encoder is pushed to make ψ fail, until ψ's error reaches c. The
+        // clamp is decided on the whole batch's L_ψ (summed over processes): Σ_c min(L, c) has the
+        // gradient (number of c above L) · dL, and that value.
+        const torch::Tensor l_psi = F::mse_loss(m.posture->forward(mu, t_psi), encoded.index({rows, t_psi}));
+        double whole = l_psi.item<double>();
+        if (parallel.world > 1) {
+          std::vector<torch::Tensor> v = {torch::tensor({whole * share}, torch::kFloat64)};
+          parallel.allreduce_sum(v);
+          whole = v[0].item<double>();
+        }
+        double active = 0, value = 0;
+        for (double c : o.posture_clamps) active += whole < c ? 1.0 : 0.0, value += std::min(whole, c);
+        loss = loss - o.gamma_c * (active * l_psi + (value - active * whole));
+      }
+      (loss * share).backward();
+      out = {loss.item<double>() * share, rec.item<double>() * share, kl.item<double>() * share, psi_mse};
+    } else if (o.disentangle() && parallel.world > 1) {
+      std::vector<torch::Tensor> v = {torch::zeros({1}, torch::kFloat64)};  // the others' L_ψ sum, in step
+      parallel.allreduce_sum(v);
+    }
+    sync_gradients(m.net->parameters(), parallel);
+    opt.vae.step();
+    m.posture->zero_grad();  // ψ's gradients from the VAE loss are never applied
   }
-  if (o.disentangle()) {
-    // −γ_C Σ min(L_ψ, c): the encoder is pushed to make ψ fail, until ψ's error reaches c.
-    const torch::Tensor t = torch::randint(0, T, {B}, torch::kLong);
-    const torch::Tensor l_psi = F::mse_loss(m.posture->forward(mu, t), encoded.index({torch::arange(B), t}));
-    for (double c : o.posture_clamps) loss = loss - o.gamma_c * torch::clamp_max(l_psi, c);
+  if (parallel.world > 1) {
+    std::vector<torch::Tensor> numbers = {torch::tensor({out[0], out[1], out[2], out[3]}, torch::kFloat64)};
+    parallel.allreduce_sum(numbers);
+    for (int k = 0; k < 4; ++k) out[k] = numbers[0][k].item<double>();
   }
-  opt.vae.zero_grad();
-  loss.backward();
-  opt.vae.step();
-  m.posture->zero_grad();  // ψ's gradients from the VAE loss are never applied
-  const double kl_value = kl.item<double>();
-  if (o.budget()) m.gamma_kl = dual_step(m.gamma_kl, kl_value, o.info_budget_nats, o.dual_lr);
-  return {loss.item<double>(), rec.item<double>(), kl_value, psi_mse};
+  if (!frozen && o.budget()) m.gamma_kl = dual_step(m.gamma_kl, out[2], o.info_budget_nats, o.dual_lr);
+  return out;
 }
 
 }  // namespace detail
@@ -162,7 +219,7 @@ BehaviorModel train_behavior(const BehaviorOptions& options, const MotionDataset
     for (int64_t b = 0; b < batches; ++b) {
       const int64_t size = std::min<int64_t>(t.batch, n - b * t.batch);
       const torch::Tensor idx = torch::from_blob(order.data() + b * t.batch, {size}, torch::kLong);
-      const auto s = detail::train_step(m, opt, train.index_select(0, idx), frozen);
+      const auto s = detail::train_step(m, opt, train.index_select(0, idx), frozen, settings.parallel);
       r.loss += s[0] / batches, r.rec += s[1] / batches, r.kl += s[2] / batches, r.posture += s[3] / batches;
       if (callbacks.progress) callbacks.progress(epoch0 * batches + b + 1, t.epochs * batches);
     }
@@ -173,7 +230,7 @@ BehaviorModel train_behavior(const BehaviorOptions& options, const MotionDataset
     m.epochs_trained = r.epoch;
     spdlog::debug("epoch {}: loss {:.4f} rec {:.4f} kl {:.1f} γ_KL {:.4f} ψ {:.3f} test rec {:.4f} ({:.1f} s)", r.epoch,
                   r.loss, r.rec, r.kl, r.gamma_kl, r.posture, r.test_rec, r.seconds);
-    if (!settings.checkpoint.empty()) {
+    if (!settings.checkpoint.empty() && settings.parallel.is_main()) {
       detail::TrainingState state{"behavior", &m, {{"optim_vae", &opt.vae}, {"optim_psi", &opt.psi}}, &history};
       detail::save_training_state(settings.checkpoint, state);
     }

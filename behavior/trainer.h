@@ -44,10 +44,20 @@ struct EpochRecord {
 std::string csv_header(bool flow);
 std::string csv_row(const EpochRecord& r, bool flow);
 
+// Data-parallel training over `world` processes (pipeline/distributed.h makes one over c10d/Gloo):
+// each computes its slice of every batch; gradients and logged numbers are summed across processes
+// after each process weighted them by its share of the batch. world = 1: one process, no sums.
+struct DataParallel {
+  int rank = 0, world = 1;
+  std::function<void(std::vector<torch::Tensor>& tensors)> allreduce_sum;  // in place, every process
+  bool is_main() const { return rank == 0; }
+};
+
 struct TrainerSettings {
-  std::string checkpoint;   // written after every epoch; "" = none
+  std::string checkpoint;   // written after every epoch (by the main process only); "" = none
   bool resume = false;      // continue from `checkpoint` (Error(kConfig) if options other than the epoch count differ)
   int stop_after = 0;       // stop after this many epochs of this run (0 = train to the end)
+  DataParallel parallel;
 };
 
 struct TrainerCallbacks {

@@ -30,8 +30,12 @@ add_library(reenact_pipeline
   batch/batch_jobs.cpp
   batch/batch_runner.cpp
   cli/batch.cpp
+  distributed.cpp
 )
 target_include_directories(reenact_pipeline PUBLIC ${CMAKE_SOURCE_DIR})
+# c10d's Gloo process group: its code is in Debian's libtorch, its headers need libgloo-dev.
+find_path(GLOO_INCLUDE_DIR gloo/algorithm.h REQUIRED)
+set_source_files_properties(distributed.cpp PROPERTIES COMPILE_DEFINITIONS USE_C10D_GLOO)
 target_link_libraries(reenact_pipeline
   PUBLIC reenact_io reenact_pose reenact_behavior reenact_appearance
   PRIVATE ${TORCH_LIBRARIES} CLI11::CLI11 nlohmann_json::nlohmann_json spdlog::spdlog fmt::fmt ${CMAKE_DL_LIBS})

@@ -7,6 +7,7 @@
 #include <array>
 
 #include "behavior/behavior_model.h"
+#include "behavior/trainer.h"
 
 namespace reenact::behavior::detail {
 
@@ -14,7 +15,12 @@ struct Optimizers {
   torch::optim::Adam vae, psi;  // encoder + decoder; posture model ψ
 };
 
-// x: [B, seq_len + 1, pose_dim] z-scored. frozen: only ψ trains. Returns {loss, rec, kl, ψ mse}.
-std::array<double, 4> train_step(BehaviorModel& model, Optimizers& opt, const torch::Tensor& x, bool frozen);
+// x: [B, seq_len + 1, pose_dim] z-scored, the whole batch. frozen: only ψ trains. Returns {loss,
+// rec, kl, ψ mse} over the whole batch. With parallel.world > 1 this process computes its slice of
+// the batch (rank r of W: rows [r·B/W, (r+1)·B/W)) and the gradients and numbers are combined
+// across processes; every random draw is made for the whole batch and sliced, so W processes make
+// the same step as one.
+std::array<double, 4> train_step(BehaviorModel& model, Optimizers& opt, const torch::Tensor& x, bool frozen,
+                                 const DataParallel& parallel = {});
 
 }  // namespace reenact::behavior::detail

@@ -8,12 +8,14 @@
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "behavior/trainer.h"
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/dataset_input.h"
+#include "pipeline/distributed.h"
 #include "pipeline/file_output.h"
 #include "pipeline/loss_plot.h"
 #include "pipeline/progress.h"
@@ -116,15 +118,33 @@ int run_train_behavior(TrainCliOptions o, const GlobalOptions& global) {
   spdlog::info("training the {} behavior model (latent {}, {} epochs, batch {}) on {} windows",
                behavior::to_string(options.objective.objective), options.network.latent_dim, options.training.epochs,
                options.training.batch, data.train_windows());
+  // Data-parallel when launched as several processes (torchrun or Slurm variables): the main
+  // process writes the logs, checkpoints and the model; every process reads the checkpoint on --resume.
+  std::unique_ptr<GlooGroup> group;
+  behavior::TrainerSettings settings{o.out + ".ckpt", o.resume, o.stop_after};
+  if (const std::optional<DistributedEnv> env = distributed_env()) {
+    if (options.training.batch < env->world)
+      throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(options.training.batch) + " is less than the " +
+                                          std::to_string(env->world) + " processes");
+    group = std::make_unique<GlooGroup>(*env);
+    settings.parallel.rank = env->rank;
+    settings.parallel.world = env->world;
+    settings.parallel.allreduce_sum = [g = group.get()](std::vector<torch::Tensor>& t) { g->allreduce_sum(t); };
+  }
+  const bool main_process = settings.parallel.is_main();
   const auto t0 = std::chrono::steady_clock::now();
-  ProgressBar bar("train", 0, progress_wanted(global.quiet));
-  const std::string checkpoint = o.out + ".ckpt";
+  ProgressBar bar("train", 0, progress_wanted(global.quiet) && main_process);
   std::vector<EpochRecord> history;
-  behavior::BehaviorModel model = behavior::train_behavior(options, data, {checkpoint, o.resume, o.stop_after},
-                                                           callbacks(bar, false, o), &history);
+  behavior::TrainerCallbacks cb = callbacks(bar, false, o);
+  if (!main_process) cb.epoch_end = nullptr;
+  behavior::BehaviorModel model = behavior::train_behavior(options, data, settings, cb, &history);
   bar.finish();
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  finish(model, o.out, checkpoint, model.epochs_trained == options.training.epochs, s);
+  if (group)
+    spdlog::info("rank {} of {}: {} all-reduces, {:.2f} s in them ({:.1f} % of {:.1f} s)", group->rank(),
+                 group->world(), group->allreduce_calls(), group->allreduce_seconds(),
+                 100 * group->allreduce_seconds() / s, s);
+  if (main_process) finish(model, o.out, settings.checkpoint, model.epochs_trained == options.training.epochs, s);
   return 0;
 }
 
