@@ -7,6 +7,7 @@
 
 #include <opencv2/core/utility.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <thread>
@@ -21,7 +22,12 @@ const char* loaded_blas() {
   return "reference BLAS (slow: ~30x for GEMM; run scripts/setup.sh to select OpenBLAS-OpenMP)";
 }
 
+namespace {
+bool g_threads_chosen = false;  // --threads given: keep it, whatever the load
+}  // namespace
+
 int apply_process_settings(int threads) {
+  g_threads_chosen = threads > 0;
   // 32 MB: tensors and frames below that come from the heap and are reused, not re-faulted.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
@@ -37,10 +43,7 @@ int apply_process_settings(int threads) {
   return threads;
 }
 
-// torch's OpenMP threads spin while they wait for each other; when other processes keep the
-// cores busy, a spinning thread holds up its partner for whole time slices (measured: 2 instead
-// of 56 fps for `reenact pose`). A busy machine deserves a hint.
-void warn_if_busy() {
+void fit_threads_to_load() {
   const int threads = at::get_num_threads();
   if (threads < 2) return;
   // Busy cores right now, from two /proc/stat samples 100 ms apart (the load average would count
@@ -63,9 +66,17 @@ void warn_if_busy() {
   if (!sample(b1, t1) || t1 <= t0) return;
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   const double busy_cores = (b1 - b0) / (t1 - t0) * cores;
-  if (busy_cores > 0.7)
+  if (busy_cores <= 0.7) return;
+  const int free_cores = std::max(1, static_cast<int>(std::lround(cores - busy_cores)));
+  if (g_threads_chosen) {
     spdlog::warn("other processes keep {:.1f} of {} cores busy: with {} threads torch may run many times slower; "
-                 "use --threads 1 or start with OMP_WAIT_POLICY=passive", busy_cores, cores, threads);
+                 "use --threads {} or start with OMP_WAIT_POLICY=passive", busy_cores, cores, threads, free_cores);
+  } else if (free_cores < threads) {
+    at::set_num_threads(free_cores);
+    cv::setNumThreads(free_cores);
+    spdlog::info("other processes keep {:.1f} of {} cores busy: using {} thread{} (--threads overrides)", busy_cores,
+                 cores, free_cores, free_cores == 1 ? "" : "s");
+  }
 }
 
 }  // namespace reenact::pipeline

@@ -8,9 +8,12 @@ namespace reenact::pipeline {
 // cores) and logs which BLAS libtorch got. Returns the thread count applied.
 int apply_process_settings(int threads);
 
-// Warns when other processes keep the cores busy while torch runs several threads (called by the
-// commands that run models).
-void warn_if_busy();
+// Called by the commands that run models, before they start: when other processes keep cores
+// busy, torch's spinning OpenMP threads would stall each other (measured: `reenact pose` on 150
+// frames of the 720p walk with both cores busy, 23.6 s with 2 threads, 4.4 s with 1). With the
+// default thread count (no --threads) it lowers torch's and OpenCV's threads to the cores left
+// free (at least 1) and says so; with an explicit --threads it only warns.
+void fit_threads_to_load();
 
 // "OpenBLAS 0.3.21 ... (OpenMP)", or a description of the reference BLAS that was found instead.
 const char* loaded_blas();

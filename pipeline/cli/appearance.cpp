@@ -69,7 +69,7 @@ int run_dataset(const DatasetCliOptions& o, const GlobalOptions& global) {
   d.max_frames = o.max_frames;
   d.validate();
   const pose::PoseConfig config = o.config.empty() ? pose::PoseConfig{} : pose::read_pose_config(o.config);
-  warn_if_busy();
+  fit_threads_to_load();
   const auto models = pose::PoseModels::load(o.models_dir.empty() ? pose::default_models_dir() : o.models_dir,
                                              pose::parse_landmark_model(o.model));
   std::unique_ptr<ProgressBar> bar;

@@ -153,7 +153,7 @@ int run_render(const RenderCliOptions& o, const GlobalOptions& global) {
   const PoseInput poses = read_poses(o.poses, o.camera);
   const auto [video, frame] = split_frame(o.appearance);
   const int S = model->resolution();
-  warn_if_busy();
+  fit_threads_to_load();
   const Reference ref = find_reference(video, frame, S, o.models_dir);
   spdlog::info("appearance: frame {} of '{}'", ref.frame, video);
   appearance::Renderer renderer(model);

@@ -100,7 +100,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   io::VideoReader reader(o.video);  // inputs are checked before the models load
   const io::VideoInfo& info = reader.info();
   const pose::PoseConfig config = pose_config(o);
-  warn_if_busy();
+  fit_threads_to_load();
   const auto models = pose::PoseModels::load(o.models_dir.empty() ? pose::default_models_dir() : o.models_dir,
                                              pose::parse_landmark_model(o.model));
   pose::PoseTracker tracker(config.tracker, models);

@@ -88,7 +88,7 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
   model.options.validate();
   const appearance::PersonDataset data = appearance::load_person_dataset(o.data);
   for (const auto& v : data.videos) model.trained_on.push_back(fs::path(v.path).filename().string());
-  warn_if_busy();
+  fit_threads_to_load();
   spdlog::info("training the appearance model ({}², channels {}/{}, {} steps of batch {}{}) on {} crops of {} video(s)",
                model.resolution(), model.options.network.base_channels, model.options.network.max_channels,
                model.options.training.steps, model.options.training.batch,

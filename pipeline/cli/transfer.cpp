@@ -486,7 +486,7 @@ int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
   std::optional<DebugWriter> debug;
   if (!o.debug.empty()) debug.emplace(o.debug);
   audio_file(o);
-  warn_if_busy();
+  fit_threads_to_load();
   Timings timings;
   Source source = load_source(o, g, timings);
   const TrackedVideo target = track(o, g, o.target, "target", true, timings);
@@ -527,7 +527,7 @@ int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
   std::optional<DebugWriter> debug;
   if (!o.debug.empty()) debug.emplace(o.debug);
   audio_file(o);
-  warn_if_busy();
+  fit_threads_to_load();
   Timings timings;
   const TrackedVideo target = track(o, g, o.target, "target", true, timings);
   const int64_t at = start_frame(o.at, target);

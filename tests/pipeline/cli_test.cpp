@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <thread>
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/video_reader.h"
@@ -138,6 +139,35 @@ TEST(Progress, SilentWhenNotATerminal) {
   // ctest captures stdout and stderr, so neither is a terminal here.
   EXPECT_FALSE(pipeline::progress_wanted(false));
   EXPECT_FALSE(pipeline::progress_wanted(true));
+}
+
+}  // namespace
+}  // namespace reenact
+
+namespace reenact {
+namespace {
+
+// With every core kept busy by other processes, a model command left to choose its thread count
+// runs torch on the cores that are free (at least one) instead of spinning threads against the
+// load; an explicit --threads is kept, with a warning.
+TEST(Cli, DefaultThreadCountFollowsTheFreeCores) {
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  if (cores > 8) GTEST_SKIP() << cores << " cores: the busy loops of this test cannot fill them reliably";
+  std::string loops;
+  for (unsigned k = 0; k < cores; ++k) loops += "timeout 30 sh -c 'while :; do :; done' & pids=\"$pids $!\"; ";
+  const std::string video = (std::filesystem::path(REENACT_SOURCE_DIR) / "demo/source_walk.mp4").string();
+  TempDir tmp;
+  // In ( ): run_command redirects the whole line's output.
+  const auto r = run_command("(" + loops + shell_quote(REENACT_BINARY) + " --log-level info pose --model lite " +
+                             shell_quote(video) + " -o " + shell_quote(tmp.file("t.npz")) +
+                             "; status=$?; kill $pids; exit $status)");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("cores busy: using 1 thread"), std::string::npos) << r.err;
+  const auto chosen = run_command("(" + loops + shell_quote(REENACT_BINARY) + " --threads 2 --log-level info pose --model lite " +
+                                  shell_quote(video) + " -o " + shell_quote(tmp.file("u.npz")) +
+                                  "; status=$?; kill $pids; exit $status)");
+  ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
+  if (cores >= 2) EXPECT_NE(chosen.err.find("use --threads 1"), std::string::npos) << chosen.err;
 }
 
 }  // namespace
