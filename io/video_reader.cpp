@@ -1,5 +1,6 @@
 #include "io/video_reader.h"
 
+#include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -87,7 +88,16 @@ struct VideoReader::Impl {
   bool demux_done = false;     // av_read_frame hit the end; decoder being drained
   bool flushed = false;        // decoder fully drained
   int corrupt_packets = 0;
-  cv::Mat scratch, scratch_view;  // aligned conversion buffer (see convert)
+  double first_corrupt_s = -1;
+  bool read_error = false, reached_end = false, seeked = false, end_reported = false;
+  cv::Mat scratch, scratch_view;
+
+  int64_t last_packet_pts = AV_NOPTS_VALUE;  // of the packet fed last: where a decode error is
+
+  void note_corrupt() {
+    if (corrupt_packets++ == 0 && last_packet_pts != AV_NOPTS_VALUE)
+      first_corrupt_s = static_cast<double>(last_packet_pts - start_pts) * av_q2d(time_base);
+  }  // aligned conversion buffer (see convert)
 
   void open_decoder() {
     const AVCodecParameters* par = format->streams[stream_index]->codecpar;
@@ -114,7 +124,7 @@ struct VideoReader::Impl {
         return false;
       }
       if (ret != AVERROR(EAGAIN)) {  // a broken frame: skip it as players do
-        ++corrupt_packets;
+        note_corrupt();
         continue;
       }
       if (demux_done) return false;  // cannot happen after a null packet, but never spin
@@ -126,8 +136,10 @@ struct VideoReader::Impl {
     while (true) {
       int ret = av_read_frame(format.get(), packet.get());
       if (ret < 0) {
-        if (ret != AVERROR_EOF)
+        if (ret != AVERROR_EOF) {
+          read_error = true;
           spdlog::warn("'{}': read error ({}), treating it as the end of the video", path, av_error_string(ret));
+        }
         demux_done = true;
         avcodec_send_packet(decoder.get(), nullptr);  // drain the frames the decoder still holds
         return;
@@ -136,10 +148,11 @@ struct VideoReader::Impl {
         av_packet_unref(packet.get());
         continue;
       }
+      last_packet_pts = packet->pts != AV_NOPTS_VALUE ? packet->pts : packet->dts;
       ret = avcodec_send_packet(decoder.get(), packet.get());
       av_packet_unref(packet.get());
       if (ret < 0 && ret != AVERROR(EAGAIN)) {
-        ++corrupt_packets;
+        note_corrupt();
         if (corrupt_packets == 1)
           spdlog::warn("'{}': corrupt packet skipped ({})", path, av_error_string(ret));
         continue;
@@ -224,10 +237,47 @@ int VideoReader::frame_height() const {
 }
 int64_t VideoReader::frames_read() const { return impl_->frames_read; }
 
+bool ReadIntegrity::truncated() const {
+  return reached_end && frames_expected > 0 && frames_decoded < 0.97 * static_cast<double>(frames_expected) - 2;
+}
+
+std::string ReadIntegrity::describe() const {
+  std::string s;
+  auto add = [&](const std::string& part) { s += (s.empty() ? "" : "; ") + part; };
+  if (truncated())
+    add(fmt::format("it ends at frame {} of the {} its header announces (truncated or damaged?)", frames_decoded,
+                    frames_expected));
+  if (corrupt_packets > 0)
+    add(fmt::format("{} corrupt packet{} skipped{}", corrupt_packets, corrupt_packets == 1 ? "" : "s",
+                    first_corrupt_s >= 0 ? fmt::format(", the first at {:.2f} s", first_corrupt_s) : ""));
+  if (read_error) add("a read error ended it early");
+  return s.empty() ? "intact" : s;
+}
+
+ReadIntegrity VideoReader::integrity() const {
+  const Impl& d = *impl_;
+  ReadIntegrity r;
+  r.frames_expected = d.info.frame_count;
+  r.frames_decoded = d.frames_read;
+  r.corrupt_packets = d.corrupt_packets;
+  r.first_corrupt_s = d.first_corrupt_s;
+  r.read_error = d.read_error;
+  r.reached_end = d.reached_end && !d.seeked;  // after a seek the count says nothing
+  return r;
+}
+
 bool VideoReader::read(Frame& frame) {
   Impl& d = *impl_;
   while (true) {
-    if (d.flushed || !d.decode_next()) return false;
+    if (d.flushed || !d.decode_next()) {
+      d.reached_end = true;
+      if (!d.end_reported) {
+        d.end_reported = true;
+        const ReadIntegrity r = integrity();
+        if (r.truncated()) spdlog::warn("'{}': {}", d.path, r.describe());
+      }
+      return false;
+    }
     const int64_t pts = d.frame_pts(d.decoded.get());
     // After a seek, a frame without a timestamp cannot be placed: drop it rather than guess.
     if (d.skip_before_pts != AV_NOPTS_VALUE && (pts == AV_NOPTS_VALUE || pts < d.skip_before_pts)) {
@@ -249,6 +299,7 @@ bool VideoReader::read(Frame& frame) {
 
 void VideoReader::seek_time(double t_s) {
   Impl& d = *impl_;
+  d.seeked = true;
   if (t_s < 0) throw Error(ErrorCode::kUsage, "seek to " + std::to_string(t_s) + " s: time must be >= 0");
   // A tenth of a frame of tolerance, so that t = k / fps lands on frame k despite timestamps
   // rounded to the stream's time base.

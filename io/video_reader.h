@@ -23,6 +23,21 @@ struct ReaderOptions {
   int decoder_threads = 0;     // libav decoder threads; 0 = libav chooses (all cores)
 };
 
+// What a read to the end found wrong with the file: fewer frames than its header announces (a
+// truncated or damaged file ends early), corrupt packets skipped, a read error that ended it.
+struct ReadIntegrity {
+  int64_t frames_expected = 0;  // the header's count (0: it states none)
+  int64_t frames_decoded = 0;   // frames read() returned (meaningful after reading to the end, no seek)
+  int corrupt_packets = 0;
+  double first_corrupt_s = -1;  // stream time of the first corrupt packet (-1: none)
+  bool read_error = false;      // the demuxer failed before the end of the file
+  bool reached_end = false;     // read() returned false at least once
+  // Decoded < 97 % of the announced frames (minus 2: containers round), at the end of the stream.
+  bool truncated() const;
+  bool damaged() const { return truncated() || corrupt_packets > 0 || read_error; }
+  std::string describe() const;  // "ends at frame 148 of the 412 its header announces; 3 corrupt packets..."
+};
+
 class VideoReader {
  public:
   explicit VideoReader(const std::string& path, const ReaderOptions& options = {});
@@ -48,6 +63,9 @@ class VideoReader {
 
   // Number of frames read() has returned since opening.
   int64_t frames_read() const;
+  // What was wrong with the file so far (complete once read() has returned false). At the end of
+  // a truncated stream read() also logs one warning saying so.
+  ReadIntegrity integrity() const;
 
  private:
   struct Impl;

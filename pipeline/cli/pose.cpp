@@ -28,6 +28,7 @@ namespace {
 
 struct PoseCliOptions {
   std::string video, out, overlay, model = "full", models_dir, person = "largest", config;
+  bool strict = false;  // a damaged video (truncated, corrupt packets) is an input error
   bool json = false, no_smoothing = false, no_segmentation = false, no_refine = false;
   double focal_px = 0, fov_deg = 0;  // 0 = from the config (default 60 deg)
   int tiles_px = 0;
@@ -123,6 +124,10 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
     bar.update(static_cast<int64_t>(frames.size()));
   }
   bar.finish();
+  const io::ReadIntegrity integrity = reader.integrity();
+  if (o.strict && integrity.damaged())
+    throw Error(ErrorCode::kInput, "'" + o.video + "': " + integrity.describe() +
+                                       "; nothing written (without --strict the frames that decode are used)");
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   // The sequence's rate: the stream's, unless the timestamps say otherwise (variable frame rate:
   // then their mean rate, so that the motion keeps its speed).
@@ -146,7 +151,14 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
                                   {"pose_fraction", static_cast<double>(track.found()) / std::max<int64_t>(n, 1)},
                                   {"fps_processed", n / seconds}, {"seconds", seconds},
                                   {"bone_length_cv", mean_bone_cv(track.body)}, {"focal_px", track.camera.focal_px},
-                                  {"model", track.landmark_model}};
+                                  {"model", track.landmark_model},
+                                  {"video_integrity", {{"frames_expected", integrity.frames_expected},
+                                                       {"frames_decoded", integrity.frames_decoded},
+                                                       {"truncated", integrity.truncated()},
+                                                       {"corrupt_packets", integrity.corrupt_packets},
+                                                       {"first_corrupt_s", integrity.first_corrupt_s},
+                                                       {"read_error", integrity.read_error},
+                                                       {"summary", integrity.describe()}}}};
   if (o.json) std::cout << summary.dump(2) << "\n";
   spdlog::info("'{}': pose on {} of {} frames, {:.1f} fps; wrote '{}'", o.video, track.found(), n, n / seconds, o.out);
   return 0;
@@ -162,6 +174,8 @@ void add_pose(CLI::App& app, const GlobalOptions& global, Run& run) {
   cmd->add_option("-o,--out", o->out, "Output .npz (PoseSequence + landmarks, ROI, scores, camera)")->required();
   cmd->add_option("--model", o->model, "Landmark model: lite (fast), full, heavy (accurate)")->capture_default_str();
   cmd->add_option("--overlay", o->overlay, "Also write a video with skeleton, ROI and mask drawn on the frames");
+  cmd->add_flag("--strict", o->strict, "A damaged video (fewer frames than its header says, corrupt packets) is an "
+                                       "error (exit 3) instead of a warning");
   cmd->add_flag("--json", o->json, "Print a JSON summary (frames with a pose, speed, bone-length stability)");
   cmd->add_option("--person", o->person, "Who to track when several people are seen: largest, index:N, near:X,Y")
       ->capture_default_str();

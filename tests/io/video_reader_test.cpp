@@ -258,3 +258,63 @@ TEST(VideoReader, ReusedFrameDoesNotOverwriteAKeptCopy) {
 
 }  // namespace
 }  // namespace reenact::io
+
+namespace reenact::io {
+namespace {
+
+int64_t read_all(VideoReader& reader) {
+  Frame f;
+  while (reader.read(f)) {
+  }
+  return reader.frames_read();
+}
+
+// A damaged file is reported, not silently shortened: the real walk clip with its index moved to
+// the front (so a cut file still opens), cut after 500 kB; and the clip as it is with 20 kB of
+// garbage 500 kB in.
+TEST(VideoReader, TruncatedAndCorruptFilesAreReported) {
+  TempDir tmp;
+  const std::string whole = tmp.file("faststart.mp4");
+  ffmpeg("-i " + shell_quote(test::data_file("videos/sports2d_demo4_walk_sideview.mp4")) +
+         " -c copy -movflags +faststart " + shell_quote(whole));
+  {
+    VideoReader reader(whole);
+    read_all(reader);
+    const ReadIntegrity r = reader.integrity();
+    EXPECT_FALSE(r.damaged()) << r.describe();
+    EXPECT_EQ(r.describe(), "intact");
+  }
+  const std::string cut = tmp.file("cut.mp4");
+  EXPECT_EQ(test::run_command("dd if=" + shell_quote(whole) + " of=" + shell_quote(cut) + " bs=500000 count=1 status=none").exit_code, 0);
+  {
+    VideoReader reader(cut);
+    const int64_t n = read_all(reader);
+    const ReadIntegrity r = reader.integrity();
+    EXPECT_GT(n, 50);
+    EXPECT_LT(n, 300);
+    EXPECT_EQ(r.frames_expected, 401);
+    EXPECT_TRUE(r.truncated());
+    EXPECT_NE(r.describe().find("ends at frame " + std::to_string(n) + " of the 401"), std::string::npos) << r.describe();
+  }
+  const std::string garbage = tmp.file("garbage.mp4");
+  fs::copy_file(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"), garbage);
+  EXPECT_EQ(test::run_command("dd if=/dev/urandom of=" + shell_quote(garbage) +
+                              " bs=1 seek=500000 count=20000 conv=notrunc status=none").exit_code, 0);
+  {
+    VideoReader reader(garbage);
+    read_all(reader);
+    const ReadIntegrity r = reader.integrity();
+    EXPECT_TRUE(r.damaged());
+    EXPECT_GT(r.corrupt_packets, 0);
+    EXPECT_GT(r.first_corrupt_s, 1.0) << "the garbage is half a megabyte into a 1 MB file";
+  }
+  {
+    VideoReader reader(cut);  // a seek makes the count meaningless: no truncation claimed
+    reader.seek_frame(10);
+    read_all(reader);
+    EXPECT_FALSE(reader.integrity().truncated());
+  }
+}
+
+}  // namespace
+}  // namespace reenact::io

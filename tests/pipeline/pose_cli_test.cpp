@@ -77,3 +77,28 @@ TEST(PoseCli, MissingModelsAreExitCode5NamingTheFix) {
 
 }  // namespace
 }  // namespace reenact
+
+namespace reenact {
+namespace {
+
+// A truncated video: a warning and the numbers in --json; with --strict, exit 3 and no output.
+TEST(PoseCli, TruncatedVideoIsReportedAndStrictRefusesIt) {
+  test::TempDir tmp;
+  const std::string whole = tmp.file("faststart.mp4"), cut = tmp.file("cut.mp4");
+  test::ffmpeg("-i " + shell_quote(test::data_file("videos/sports2d_demo4_walk_sideview.mp4")) +
+               " -c copy -movflags +faststart " + shell_quote(whole));
+  ASSERT_EQ(test::run_command("dd if=" + shell_quote(whole) + " of=" + shell_quote(cut) + " bs=500000 count=1 status=none").exit_code, 0);
+  auto r = reenact("pose --model lite --json " + shell_quote(cut) + " -o " + shell_quote(tmp.file("p.npz")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_TRUE(j["video_integrity"]["truncated"].get<bool>());
+  EXPECT_EQ(j["video_integrity"]["frames_expected"], 401);
+  EXPECT_NE(r.err.find("of the 401 its header announces"), std::string::npos) << r.err;
+  r = reenact("pose --model lite --strict " + shell_quote(cut) + " -o " + shell_quote(tmp.file("q.npz")));
+  EXPECT_EQ(r.exit_code, 3);
+  EXPECT_NE(r.err.find("cut.mp4"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp.file("q.npz")));
+}
+
+}  // namespace
+}  // namespace reenact
