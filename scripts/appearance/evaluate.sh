@@ -45,15 +45,17 @@ wanted() { case " $RUNS " in *" $1 "*) return 0 ;; esac; return 1; }
 # train NAME DATA BUDGET ARGS...: one budgeted run (BUDGET * STEPS_PER_MIN steps), resumed if a
 # checkpoint is there; skipped when done.
 train() {
-  name=$1 data=$2 budget=$3; shift 3
-  [ -f "$OUT/$name.pt" ] && [ ! -f "$OUT/$name.pt.ckpt" ] && [ -f "$OUT/$name.done" ] && return 0
-  resume=""; [ -f "$OUT/$name.pt.ckpt" ] && resume=--resume
-  minutes=$(left "$budget" "$OUT/$name.csv")
+  # Its own names: the caller's loop uses $name.
+  local run="$1" data="$2" budget="$3" resume minutes
+  shift 3
+  [ -f "$OUT/$run.pt" ] && [ ! -f "$OUT/$run.pt.ckpt" ] && [ -f "$OUT/$run.done" ] && return 0
+  resume=""; [ -f "$OUT/$run.pt.ckpt" ] && resume=--resume
+  minutes=$(left "$budget" "$OUT/$run.csv")
   if awk -v m="$minutes" 'BEGIN { exit !(m > 0.5) }'; then
-    $R train appearance --data "$data" -o "$OUT/$name.pt" --minutes "$minutes" \
+    $R train appearance --data "$data" -o "$OUT/$run.pt" --minutes "$minutes" \
       --steps "$(awk -v b="$budget" -v r="$STEPS_PER_MIN" 'BEGIN { print int(b * r) }')" $resume "$@"
   fi
-  touch "$OUT/$name.done"
+  touch "$OUT/$run.done"
 }
 
 for t in $TARGETS; do
@@ -64,12 +66,16 @@ for t in $TARGETS; do
 done
 [ -f "$OUT/generic.npz" ] || $R appearance dataset $OTHERS --size 128 -o "$OUT/generic.npz"
 # The generic model: GENERIC_STEPS steps, SITTING_MIN minutes per run of this script.
-if wanted finetune && { [ ! -f "$OUT/generic.pt" ] || [ -f "$OUT/generic.pt.ckpt" ]; }; then
+# FINETUNE_FROM_PARTIAL=1: fine-tune from generic.pt as it stands after its last sitting (its
+# checkpoint stays, so a later run without it continues the pre-training).
+partial=${FINETUNE_FROM_PARTIAL:-0}
+if wanted finetune && [ "$partial" != 1 ] && { [ ! -f "$OUT/generic.pt" ] || [ -f "$OUT/generic.pt.ckpt" ]; }; then
   resume=""; [ -f "$OUT/generic.pt.ckpt" ] && resume=--resume
   $R train appearance --data "$OUT/generic.npz" --config configs/appearance/cpu.yaml --steps "$GENERIC_STEPS" \
     -o "$OUT/generic.pt" --minutes "$SITTING_MIN" $resume
 fi
-generic_done=1; [ -f "$OUT/generic.pt.ckpt" ] && generic_done=0
+generic_done=1; [ -f "$OUT/generic.pt.ckpt" ] && [ "$partial" != 1 ] && generic_done=0
+[ -f "$OUT/generic.pt" ] || generic_done=0
 
 for t in $TARGETS; do
   name=${t%%:*}
@@ -91,4 +97,4 @@ if [ $generic_done = 1 ] && [ -f "$OUT/generic.pt" ]; then
   [ -s "$OUT/ubc.swaps.json" ] || $R eval appearance --model "$OUT/generic.pt" --data "$OUT/ubc.npz" --swaps \
     --swap-grid "$OUT/ubc.swaps.png" --json > "$OUT/ubc.swaps.json"
 fi
-/usr/bin/python3 scripts/appearance/eval_table.py "$OUT"/*.json
+ls "$OUT"/*.json >/dev/null 2>&1 && /usr/bin/python3 scripts/appearance/eval_table.py "$OUT"/*.json

@@ -2,6 +2,7 @@
 // exit codes from the README's table, frames dumped where asked.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -168,6 +169,50 @@ TEST(Cli, DefaultThreadCountFollowsTheFreeCores) {
                                   "; status=$?; kill $pids; exit $status)");
   ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
   if (cores >= 2) EXPECT_NE(chosen.err.find("use --threads 1"), std::string::npos) << chosen.err;
+}
+
+}  // namespace
+}  // namespace reenact
+
+namespace reenact {
+namespace {
+
+// stdout carries the result only: with every log level, the --json output of the commands parses
+// (the pose library once logged to stdout). `pose` on every shared video (its first 90 frames: the walker enters late).
+TEST(Cli, JsonOnStdoutParsesAtEveryLogLevel) {
+  TempDir tmp;
+  std::vector<std::string> videos;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(test::data_dir() / "videos"))
+    if (e.is_regular_file() && (e.path().extension() == ".mp4" || e.path().extension() == ".avi"))
+      videos.push_back(e.path().string());
+  std::sort(videos.begin(), videos.end());
+  ASSERT_GE(videos.size(), 7u);
+  auto parses = [](const test::CommandResult& r, const std::string& what) {
+    EXPECT_EQ(r.exit_code, 0) << what << "\n" << r.err;
+    try {
+      (void)nlohmann::json::parse(r.out);
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << what << ": stdout is not JSON (" << e.what() << "):\n" << r.out.substr(0, 500);
+    }
+  };
+  for (const std::string& v : videos)
+    parses(reenact("--threads 1 --log-level debug pose --model lite --max-frames 90 --json " + shell_quote(v) + " -o " +
+                   shell_quote(tmp.file("p.npz"))),
+           "pose " + v);
+  const std::string clip = videos.front();
+  for (const char* level : {"trace", "debug", "info", "warn", "error", "off"}) {
+    const std::string l = std::string("--log-level ") + level + " ";
+    parses(reenact(l + "info --json " + shell_quote(clip)), std::string("info at ") + level);
+    parses(reenact(l + "motion info --json " + shell_quote(test::data_file("cmu_mocap/bvh_cgspeed/131_03.bvh"))),
+           std::string("motion info at ") + level);
+    parses(reenact(l + "--threads 1 pose --model lite --max-frames 5 --json " + shell_quote(clip) + " -o " +
+                   shell_quote(tmp.file("q.npz"))),
+           std::string("pose at ") + level);
+  }
+  // -q with a JSON-printing batch: the summary alone on stdout.
+  std::ofstream(tmp.file("jobs.csv")) << "id,command,video,model,options\nj,pose," << clip << ",lite,--max-frames 5\n";
+  parses(reenact("-q --threads 1 batch --json " + shell_quote(tmp.file("jobs.csv")) + " -o " + shell_quote(tmp.file("out"))),
+         "batch");
 }
 
 }  // namespace
