@@ -59,17 +59,26 @@ std::vector<torch::Tensor> PerceptualLoss::features(const torch::Tensor& rgb01) 
   return out;
 }
 
-torch::Tensor PerceptualLoss::operator()(const torch::Tensor& prediction, const torch::Tensor& truth) const {
+torch::Tensor PerceptualLoss::operator()(const torch::Tensor& prediction, const torch::Tensor& truth,
+                                        const Means& whole_batch) const {
   if (kind_ == PerceptualNet::kNone) return torch::zeros({}, prediction.options());
   const int64_t B = prediction.size(0);
   // One pass over both halves; the truth's half is detached.
   const std::vector<torch::Tensor> f = features(torch::cat({prediction, truth.detach()}, 0));
-  torch::Tensor loss = torch::zeros({}, prediction.options());
   // Each layer's distance relative to the truth's mean activation: layers of very different
   // magnitude (ReLU6 maps vs unbounded residual sums) weigh alike, and the term is O(1).
+  std::vector<torch::Tensor> scale;
+  for (const torch::Tensor& fl : f) scale.push_back(fl.narrow(0, B, B).detach().abs().mean());
+  if (whole_batch) {
+    std::vector<double> means;
+    for (const torch::Tensor& m : scale) means.push_back(m.item<double>());
+    whole_batch(means);
+    for (size_t l = 0; l < f.size(); ++l) scale[l] = torch::tensor(means[l], prediction.options());
+  }
+  torch::Tensor loss = torch::zeros({}, prediction.options());
   for (size_t l = 0; l < f.size(); ++l) {
     const torch::Tensor target = f[l].narrow(0, B, B).detach();
-    loss = loss + weights_[l] * (f[l].narrow(0, 0, B) - target).abs().mean() / (target.abs().mean() + 1e-6);
+    loss = loss + weights_[l] * (f[l].narrow(0, 0, B) - target).abs().mean() / (scale[l] + 1e-6);
   }
   return loss;
 }

@@ -15,6 +15,7 @@
 
 #include <torch/types.h>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <utility>
@@ -34,8 +35,11 @@ class PerceptualLoss {
   PerceptualLoss(const ObjectiveOptions& options, const std::string& models_dir);
   ~PerceptualLoss();
   bool enabled() const { return kind_ != PerceptualNet::kNone; }
-  // prediction, truth: [B, 3, H, W] RGB in [0, 1] -> scalar
-  torch::Tensor operator()(const torch::Tensor& prediction, const torch::Tensor& truth) const;
+  // prediction, truth: [B, 3, H, W] RGB in [0, 1] -> scalar. `whole_batch` (data-parallel
+  // training) turns this slice's per-layer mean truth activations into the whole batch's, so that
+  // the processes' terms, each weighted by its share, sum to the one-process term.
+  using Means = std::function<void(std::vector<double>& per_layer)>;
+  torch::Tensor operator()(const torch::Tensor& prediction, const torch::Tensor& truth, const Means& whole_batch = {}) const;
   // The feature maps themselves (for tests and the ablation): [B, C_l, H_l, W_l] per layer.
   std::vector<torch::Tensor> features(const torch::Tensor& rgb01) const;
 

@@ -242,18 +242,35 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
 
   const auto start = Clock::now();
   auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
+  const DataParallel& par = settings.parallel;
+  const bool main_process = par.is_main();
+  if (t.batch < par.world)
+    throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(t.batch) + " is less than the " +
+                                        std::to_string(par.world) + " processes");
+  const auto [lo, hi] = par.slice(t.batch);
+  const int64_t B = hi - lo;
+  const double share = static_cast<double>(B) / t.batch;  // of every batch mean
+  // This slice's perceptual normalisers -> the whole batch's.
+  PerceptualLoss::Means whole_batch_means;
+  if (par.world > 1)
+    whole_batch_means = [&](std::vector<double>& m) {
+      for (double& v : m) v *= share;
+      par.sum(m);
+    };
   int64_t sitting_steps = 0;
-  bool stopped = false;
+  bool stopped = false, out_of_time = false;  // out_of_time: decided by all processes at the last step
   while (step < t.steps) {
-    if ((settings.minutes > 0 && elapsed_s() >= settings.minutes * 60) ||
-        (settings.stop_after > 0 && sitting_steps >= settings.stop_after)) {
+    if (par.world == 1) out_of_time = settings.minutes > 0 && elapsed_s() >= settings.minutes * 60;
+    if (out_of_time || (settings.stop_after > 0 && sitting_steps >= settings.stop_after)) {
       stopped = true;
       break;
     }
-    // Everything random in this step comes from (seed, step).
-    std::mt19937_64 rng(t.seed * 1000003ULL + static_cast<uint64_t>(step));
-    torch::manual_seed(t.seed * 1000003ULL + static_cast<uint64_t>(step));
-    const auto pairs = sampler.draw(t.batch, rng);
+    // Everything random in this step comes from (seed, step): the batch, its augmentation and ε
+    // for the whole batch; dropout from the global generator (and the process's rank).
+    const uint64_t step_seed = t.seed * 1000003ULL + static_cast<uint64_t>(step);
+    std::mt19937_64 rng(step_seed);
+    torch::manual_seed(step_seed + 7919ULL * static_cast<uint64_t>(par.rank));
+    auto pairs = sampler.draw(t.batch, rng);
     std::vector<detail::Augment> aug(pairs.size());
     for (detail::Augment& a : aug) {
       a.flip = t.augment_flip && (rng() & 1);
@@ -262,11 +279,22 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         a.gain = 1 + u(rng), a.offset = u(rng);
       }
     }
+    pairs = std::vector<std::pair<int, int>>(pairs.begin() + lo, pairs.begin() + hi);
+    aug = std::vector<detail::Augment>(aug.begin() + lo, aug.begin() + hi);
     const detail::PairBatch b = make_pair_batch(data, pairs, aug, o.stickman);
     const double lr = t.lr * (1 - (1 - t.lr_end_fraction) * double(step) / t.steps);
     for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
 
     Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
+    std::vector<torch::Tensor> eps;
+    if (branch) {
+      auto gen = at::detail::createCPUGenerator(step_seed);
+      for (const torch::Tensor& m : q.mean) {
+        std::vector<int64_t> shape = m.sizes().vec();
+        shape[0] = t.batch;
+        eps.push_back(at::randn(shape, gen).narrow(0, lo, B));
+      }
+    }
     // 2. the adversary's own steps, on the means as they are now
     if (branch && obj.regressor_weight > 0) {
       std::vector<torch::Tensor> means;
@@ -274,42 +302,58 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       for (int k = 0; k < obj.regressor_steps; ++k) {
         reg_optimizer.zero_grad();
         const torch::Tensor l = F::mse_loss(regressor(means), b.appearance_joints);
-        l.backward();
+        (l * share).backward();
+        par.sync_gradients(regressor->parameters());
         reg_optimizer.step();
       }
     }
     // 3. the renderer
     optimizer.zero_grad();
-    const torch::Tensor out = model.net->decode(b.target_stickman, q.sample(branch));
+    const torch::Tensor out = model.net->decode(b.target_stickman, branch ? q.sample(eps) : q.sample(false));
     const auto [pred, truth] = composites(out, b.target, b.target_mask);
     Losses L;
     L.l1 = (pred - truth).abs().mean();
-    L.perceptual = perceptual(pred, truth);
+    L.perceptual = perceptual(pred, truth, whole_batch_means);
     L.alpha = o.network.alpha ? F::binary_cross_entropy_with_logits(out.narrow(1, 3, 1), b.target_mask)
                               : torch::zeros({});
     L.kl = branch ? q.kl().mean() : torch::zeros({});
     L.regressor = torch::zeros({});
+    L.total = obj.l1_weight * L.l1 + L.perceptual + obj.alpha_weight * L.alpha;
+    if (branch && step >= obj.kl_start_step) L.total = L.total + model.gamma_kl * L.kl;
     if (branch && obj.regressor_weight > 0) {
       // The adversary reads the appearance frame's code and is judged against that frame's own
       // pose; ψ's gradients from this term are discarded (zero_grad before its own steps).
+      // −w·min(L_reg, clamp), the clamp decided on the whole batch's L_reg: while it is below the
+      // clamp the gradient is −w·dL_reg, above it none (the term is then the constant −w·clamp).
       L.regressor = F::mse_loss(regressor(q.mean), b.appearance_joints);
+      std::vector<double> whole = {L.regressor.item<double>() * share};
+      par.sum(whole);
+      const torch::Tensor term = whole[0] < obj.regressor_clamp ? L.regressor : L.regressor.detach() * 0 + obj.regressor_clamp;
+      L.total = L.total - obj.regressor_weight * term;
     }
-    L.total = obj.l1_weight * L.l1 + L.perceptual + obj.alpha_weight * L.alpha;
-    if (branch && step >= obj.kl_start_step) L.total = L.total + model.gamma_kl * L.kl;
-    if (branch && obj.regressor_weight > 0)
-      L.total = L.total - obj.regressor_weight * torch::clamp_max(L.regressor, obj.regressor_clamp);
-    L.total.backward();
+    (L.total * share).backward();
+    par.sync_gradients(model.net->parameters());
     optimizer.step();
+    // The step's numbers over the whole batch (each process's share summed), and whether any
+    // process has run out of time (then all stop before the next step).
+    std::vector<double> numbers = {L.total.item<double>(), L.l1.item<double>(), L.perceptual.item<double>(),
+                                   L.alpha.item<double>(), L.kl.item<double>(), L.regressor.item<double>()};
+    if (par.world > 1) {
+      for (double& v : numbers) v *= share;
+      numbers.push_back(settings.minutes > 0 && elapsed_s() >= settings.minutes * 60 ? 1.0 : 0.0);
+      par.sum(numbers);
+      out_of_time = numbers.back() > 0;
+    }
     // 4. the dual step on γ
-    const double kl = L.kl.item<double>();
+    const double kl = numbers[4];
     if (branch && step >= obj.kl_start_step)
       model.gamma_kl = dual_step(model.gamma_kl, kl, obj.info_budget_nats, obj.dual_lr);
     ++step, ++sitting_steps;
     model.steps_trained = step;
 
-    acc.loss += L.total.item<double>(), acc.l1 += L.l1.item<double>(), acc.perceptual += L.perceptual.item<double>();
-    acc.alpha += L.alpha.item<double>(), acc.kl += kl, acc.regressor += L.regressor.item<double>(), ++acc_n;
-    if (callbacks.progress) callbacks.progress(step, t.steps);
+    acc.loss += numbers[0], acc.l1 += numbers[1], acc.perceptual += numbers[2];
+    acc.alpha += numbers[3], acc.kl += kl, acc.regressor += numbers[5], ++acc_n;
+    if (callbacks.progress && main_process) callbacks.progress(step, t.steps);
     const bool last = step == t.steps;
     const bool evaluate = t.eval_every > 0 && (step % t.eval_every == 0 || last);
     if (step % settings.record_every == 0 || last || evaluate) {
@@ -317,20 +361,20 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       r.step = step, r.lr = lr, r.gamma_kl = model.gamma_kl, r.seconds = seconds_before + elapsed_s();
       r.loss = acc.loss / acc_n, r.l1 = acc.l1 / acc_n, r.perceptual = acc.perceptual / acc_n;
       r.alpha = acc.alpha / acc_n, r.kl = acc.kl / acc_n, r.regressor = acc.regressor / acc_n;
-      if (evaluate) r.test_l1 = held_out_l1(model, data, 48);
+      if (evaluate && main_process) r.test_l1 = held_out_l1(model, data, 48);
       history.push_back(r);
       acc = StepRecord{}, acc_n = 0;
-      if (callbacks.record) callbacks.record(history);
+      if (callbacks.record && main_process) callbacks.record(history);
     }
-    if (callbacks.grid && t.grid_every > 0 && (step % t.grid_every == 0 || last))
+    if (callbacks.grid && main_process && t.grid_every > 0 && (step % t.grid_every == 0 || last))
       callbacks.grid(step, preview_grid(model, preview_batch));
-    if (!settings.checkpoint.empty() && (step % t.checkpoint_every == 0)) {
+    if (!settings.checkpoint.empty() && main_process && (step % t.checkpoint_every == 0)) {
       double s = seconds_before + elapsed_s();
       const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n};
       save_checkpoint(settings.checkpoint, now);
     }
   }
-  if (stopped && !settings.checkpoint.empty()) {
+  if (stopped && !settings.checkpoint.empty() && main_process) {
     double s = seconds_before + elapsed_s();
     const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n};
     save_checkpoint(settings.checkpoint, now);

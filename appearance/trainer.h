@@ -9,7 +9,13 @@
 //      encoder (the official code computed it under no_grad, so it did nothing)
 //   4. dual step γ <- max(0, γ + η (KL − I_KL))
 // Deterministic: batch choice, augmentation, dropout and ε come from (seed, step), so a resumed
-// run continues exactly as an uninterrupted one. A checkpoint (model, both optimisers, regressor,
+// run continues exactly as an uninterrupted one.
+// Data-parallel (settings.parallel, io/data_parallel.h): every process draws the whole batch, its
+// augmentation and ε, and computes its slice; gradients (renderer and each regressor step), the
+// perceptual term's normalisers, the regressor clamp's decision, the logged numbers and the
+// --minutes stop are summed or decided over all processes, so W processes train the model one
+// process does — exactly with dropout 0; with dropout each process draws its own masks (from
+// (seed, step, rank)). Only the main process evaluates, draws grids and writes checkpoints. A checkpoint (model, both optimisers, regressor,
 // γ, history) is written every checkpoint_every steps and when a --minutes budget ends.
 //
 //   AppearanceModel m = train_appearance(AppearanceModel::create(o), data, settings, callbacks);
@@ -23,6 +29,7 @@
 
 #include "appearance/appearance_model.h"
 #include "appearance/person_dataset.h"
+#include "io/data_parallel.h"
 
 namespace reenact::appearance {
 
@@ -45,6 +52,7 @@ struct TrainerSettings {
   int64_t stop_after = 0;    // stop after this many steps of this sitting (tests of --resume)
   std::string models_dir;    // for the BlazePose perceptual network
   int record_every = 25;     // steps per StepRecord
+  DataParallel parallel;     // one process unless launched as several (pipeline/distributed.h)
 };
 
 struct TrainerCallbacks {

@@ -69,6 +69,12 @@ std::vector<torch::Tensor> Posterior::sample(bool stochastic) const {
   return z;
 }
 
+std::vector<torch::Tensor> Posterior::sample(const std::vector<torch::Tensor>& eps) const {
+  std::vector<torch::Tensor> z;
+  for (size_t k = 0; k < mean.size(); ++k) z.push_back(mean[k] + log_sigma[k].exp() * eps.at(k));
+  return z;
+}
+
 torch::Tensor Posterior::kl() const {
   torch::Tensor total;
   for (size_t k = 0; k < mean.size(); ++k) {

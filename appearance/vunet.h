@@ -57,6 +57,7 @@ TORCH_MODULE(Encoder);
 struct Posterior {
   std::vector<torch::Tensor> mean, log_sigma;  // coarsest first: [B, C_k, r_k, r_k]
   std::vector<torch::Tensor> sample(bool stochastic) const;  // mean + sigma * eps, or the mean
+  std::vector<torch::Tensor> sample(const std::vector<torch::Tensor>& eps) const;  // mean + sigma * the given eps
   torch::Tensor kl() const;                                  // [B] nats, KL to N(0, I), summed
 };
 

@@ -51,33 +51,12 @@ std::pair<double, double> evaluate(BehaviorModel& m, const torch::Tensor& x) {
 
 namespace detail {
 
-namespace {
-
-// This process's rows of a batch of B: [lo, hi).
-std::pair<int64_t, int64_t> slice_of(int64_t B, const DataParallel& p) {
-  return {B * p.rank / p.world, B * (p.rank + 1) / p.world};
-}
-
-// Gradients of `params` (each already of this process's share of the mean loss) summed over the
-// processes; absent gradients count as zero.
-void sync_gradients(const std::vector<torch::Tensor>& params, const DataParallel& p) {
-  if (p.world <= 1) return;
-  std::vector<torch::Tensor> grads;
-  for (const torch::Tensor& w : params) {
-    if (!w.grad().defined()) w.mutable_grad() = torch::zeros_like(w);
-    grads.push_back(w.grad());
-  }
-  p.allreduce_sum(grads);
-}
-
-}  // namespace
-
 std::array<double, 4> train_step(BehaviorModel& m, Optimizers& opt, const torch::Tensor& x_all, bool frozen,
                                  const DataParallel& parallel) {
   const ObjectiveOptions& o = m.options.objective;
   const int T = m.seq_len();
   const int64_t B_all = x_all.size(0);
-  const auto [lo, hi] = slice_of(B_all, parallel);
+  const auto [lo, hi] = parallel.slice(B_all);
   const int64_t B = hi - lo;
   // This process's share of every batch mean: its gradients and numbers sum to the batch's.
   const double share = static_cast<double>(B) / static_cast<double>(B_all);
@@ -104,7 +83,7 @@ std::array<double, 4> train_step(BehaviorModel& m, Optimizers& opt, const torch:
         (l * share).backward();
         l_value = l.item<double>() * share;
       }
-      sync_gradients(m.posture->parameters(), parallel);
+      parallel.sync_gradients(m.posture->parameters());
       opt.psi.step();
       psi_mse += l_value / o.posture_steps;
     }
@@ -145,7 +124,7 @@ std::array<double, 4> train_step(BehaviorModel& m, Optimizers& opt, const torch:
       std::vector<torch::Tensor> v = {torch::zeros({1}, torch::kFloat64)};  // the others' L_ψ sum, in step
       parallel.allreduce_sum(v);
     }
-    sync_gradients(m.net->parameters(), parallel);
+    parallel.sync_gradients(m.net->parameters());
     opt.vae.step();
     m.posture->zero_grad();  // ψ's gradients from the VAE loss are never applied
   }

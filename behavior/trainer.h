@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "behavior/behavior_model.h"
+#include "io/data_parallel.h"
 #include "io/motion_dataset.h"
 
 namespace reenact::behavior {
@@ -44,14 +45,8 @@ struct EpochRecord {
 std::string csv_header(bool flow);
 std::string csv_row(const EpochRecord& r, bool flow);
 
-// Data-parallel training over `world` processes (pipeline/distributed.h makes one over c10d/Gloo):
-// each computes its slice of every batch; gradients and logged numbers are summed across processes
-// after each process weighted them by its share of the batch. world = 1: one process, no sums.
-struct DataParallel {
-  int rank = 0, world = 1;
-  std::function<void(std::vector<torch::Tensor>& tensors)> allreduce_sum;  // in place, every process
-  bool is_main() const { return rank == 0; }
-};
+// Data-parallel training (io/data_parallel.h; pipeline/distributed.h makes one over c10d/Gloo).
+using reenact::DataParallel;
 
 struct TrainerSettings {
   std::string checkpoint;   // written after every epoch (by the main process only); "" = none

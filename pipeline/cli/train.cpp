@@ -121,7 +121,7 @@ int run_train_behavior(TrainCliOptions o, const GlobalOptions& global) {
   // Data-parallel when launched as several processes (torchrun or Slurm variables): the main
   // process writes the logs, checkpoints and the model; every process reads the checkpoint on --resume.
   std::unique_ptr<GlooGroup> group;
-  behavior::TrainerSettings settings{o.out + ".ckpt", o.resume, o.stop_after};
+  behavior::TrainerSettings settings{o.out + ".ckpt", o.resume, o.stop_after, {}};
   if (const std::optional<DistributedEnv> env = distributed_env()) {
     if (options.training.batch < env->world)
       throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(options.training.batch) + " is less than the " +
@@ -164,7 +164,7 @@ int run_train_flow(TrainCliOptions o, const GlobalOptions& global) {
   ProgressBar bar("flow", 0, progress_wanted(global.quiet));
   const std::string checkpoint = o.out + ".flow.ckpt";
   std::vector<EpochRecord> history;
-  behavior::train_flow(model, data, {checkpoint, o.resume, o.stop_after}, callbacks(bar, true, o), &history);
+  behavior::train_flow(model, data, {checkpoint, o.resume, o.stop_after, {}}, callbacks(bar, true, o), &history);
   bar.finish();
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const bool complete = !history.empty() && history.back().epoch == model.options.flow.epochs;

@@ -3,18 +3,21 @@
 // steps (`<out>.ckpt`; --resume continues from it), a CSV log and a loss-curve PNG next to the
 // output, preview grids (`<out stem>.grid.png`, appearance | stickman | output | truth), and the
 // model file atomically at the end — also when the --minutes budget ends the sitting (the
-// checkpoint is then kept so that a later --resume goes on).
+// checkpoint is then kept so that a later --resume goes on). Launched as several processes
+// (scripts/dist/launch_local.sh, srun) it trains data-parallel over c10d/Gloo.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <sstream>
 
 #include "appearance/trainer.h"
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/distributed.h"
 #include "pipeline/file_output.h"
 #include "pipeline/loss_plot.h"
 #include "pipeline/process_settings.h"
@@ -89,18 +92,31 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
   const appearance::PersonDataset data = appearance::load_person_dataset(o.data);
   for (const auto& v : data.videos) model.trained_on.push_back(fs::path(v.path).filename().string());
   fit_threads_to_load();
+  // Data-parallel when launched as several processes (torchrun or Slurm variables): each takes its
+  // slice of every batch; the main process writes the logs, grids, checkpoints and the model.
+  std::unique_ptr<GlooGroup> group;
+  appearance::TrainerSettings s;
+  if (const std::optional<DistributedEnv> env = distributed_env()) {
+    if (model.options.training.batch < env->world)
+      throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(model.options.training.batch) +
+                                          " is less than the " + std::to_string(env->world) + " processes");
+    group = std::make_unique<GlooGroup>(*env);
+    s.parallel.rank = env->rank;
+    s.parallel.world = env->world;
+    s.parallel.allreduce_sum = [g = group.get()](std::vector<torch::Tensor>& t) { g->allreduce_sum(t); };
+  }
+  const bool main_process = s.parallel.is_main();
   spdlog::info("training the appearance model ({}², channels {}/{}, {} steps of batch {}{}) on {} crops of {} video(s)",
                model.resolution(), model.options.network.base_channels, model.options.network.max_channels,
                model.options.training.steps, model.options.training.batch,
                o.minutes > 0 ? ", at most " + std::to_string(o.minutes) + " min" : "", data.indices(false).size(),
                data.videos.size());
-  appearance::TrainerSettings s;
   s.checkpoint = o.out + ".ckpt";
   s.resume = o.resume;
   s.minutes = o.minutes;
   s.stop_after = o.stop_after;
   s.models_dir = o.models_dir.empty() ? pose::default_models_dir() : o.models_dir;
-  ProgressBar bar("train", model.options.training.steps, progress_wanted(global.quiet));
+  ProgressBar bar("train", model.options.training.steps, progress_wanted(global.quiet) && main_process);
   appearance::TrainerCallbacks cb;
   cb.progress = [&bar](int64_t done, int64_t) { bar.update(done); };
   cb.record = [&o](const std::vector<StepRecord>& h) {
@@ -116,7 +132,13 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
   const auto t0 = std::chrono::steady_clock::now();
   appearance::TrainResult result = appearance::train_appearance(std::move(model), data, s, cb);
   bar.finish();
-  const double minutes = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 60;
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double minutes = seconds / 60;
+  if (group)
+    spdlog::info("rank {} of {}: {} all-reduces, {:.2f} s in them ({:.1f} % of {:.1f} s)", group->rank(),
+                 group->world(), group->allreduce_calls(), group->allreduce_seconds(),
+                 100 * group->allreduce_seconds() / seconds, seconds);
+  if (!main_process) return 0;
   appearance::save_appearance_model(result.model, o.out);
   if (result.complete) {
     std::error_code ec;

@@ -1,7 +1,8 @@
-// Data-parallel training over c10d/Gloo on loopback: `reenact train behavior` as two processes
-// (scripts/dist/launch_local.sh, half of every batch each) gives the same weights and the same
-// log as one process on the whole batch; a run of two processes stopped after one epoch and
-// resumed by one process ends where an uninterrupted run does; the launch variables (torchrun's
+// Data-parallel training over c10d/Gloo on loopback: `reenact train behavior` and `train
+// appearance` as two processes (scripts/dist/launch_local.sh, half of every batch each) give the
+// same weights and the same log as one process on the whole batch; a run of two processes stopped
+// part-way and resumed by one process (and the other way round) ends where an uninterrupted run
+// does; a --minutes budget stops every process at the same step; the launch variables (torchrun's
 // and Slurm's) are read as documented.
 #include <gtest/gtest.h>
 
@@ -10,6 +11,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "appearance/appearance_model.h"
 #include "behavior/behavior_model.h"
 #include "io/error.h"
 #include "pipeline/distributed.h"
@@ -108,6 +110,105 @@ TEST(DistributedTraining, ResumesWithAnotherNumberOfProcesses) {
   r = train(1, part, " --resume");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_LT(max_weight_difference(whole, part), 1e-4);
+}
+
+// The appearance renderer on a 32 px person dataset (70 frames of the aerobics clip): a small net
+// with every term of the objective on (random-feature perceptual term, KL, the adversarial
+// regressor, alpha); dropout 0, so that two processes can match one exactly.
+struct AppearanceSetup {
+  test::TempDir dir;
+  std::string data = dir.file("d32.npz"), config = dir.file("tiny.yaml"), dropout = dir.file("dropout.yaml");
+  AppearanceSetup() {
+    const auto r = test::run_command(bin() + " -q --threads 2 appearance dataset " +
+                                     shell_quote(test::data_file("videos/romp_sample_video2_aerobics.mp4")) +
+                                     " --max-frames 70 --size 32 -o " + shell_quote(data));
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    const std::string rest =
+        "objective: {perceptual: random_conv, kl_start_step: 1}\n"
+        "training: {steps: 12, batch: 4, lr: 2.0e-3, checkpoint_every: 3, grid_every: 6, eval_every: 6}\n";
+    std::ofstream(config) << "network: {resolution: 32, base_channels: 8, max_channels: 16, blocks_per_scale: 1, "
+                             "dropout: 0}\n" << rest;
+    std::ofstream(dropout) << "network: {resolution: 32, base_channels: 8, max_channels: 16, blocks_per_scale: 1, "
+                              "dropout: 0.1}\n" << rest;
+  }
+};
+
+AppearanceSetup& appearance_setup() {
+  static AppearanceSetup s;
+  return s;
+}
+
+test::CommandResult train_appearance(int processes, const std::string& out, const std::string& extra = "",
+                                     int port = 29551, const std::string& config = "") {
+  const AppearanceSetup& a = appearance_setup();
+  const std::string args = " -q train appearance --config " + shell_quote(config.empty() ? a.config : config) +
+                           " --data " + shell_quote(a.data) + " -o " + shell_quote(out) + extra;
+  if (processes == 1) return test::run_command("OMP_WAIT_POLICY=passive " + bin() + " --threads 2" + args);
+  return test::run_command("cd " + shell_quote(a.dir.path().string()) + " && MASTER_PORT=" + std::to_string(port) +
+                           " THREADS=1 " + launcher() + " " + std::to_string(processes) + " " + bin() + args);
+}
+
+double max_appearance_weight_difference(const std::string& a, const std::string& b) {
+  appearance::AppearanceModel ma = appearance::load_appearance_model(a), mb = appearance::load_appearance_model(b);
+  EXPECT_EQ(ma.steps_trained, mb.steps_trained);
+  const auto pa = ma.net->parameters(), pb = mb.net->parameters();
+  EXPECT_EQ(pa.size(), pb.size());
+  double worst = 0;
+  for (size_t k = 0; k < std::min(pa.size(), pb.size()); ++k)
+    worst = std::max(worst, (pa[k] - pb[k]).abs().max().item<double>());
+  return worst;
+}
+
+TEST(DistributedTraining, TwoProcessesWithHalfBatchesTrainTheSameAppearanceModelAsOne) {
+  const AppearanceSetup& a = appearance_setup();
+  const std::string one = a.dir.file("one.pt"), two = a.dir.file("two.pt");
+  auto r = train_appearance(1, one);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = train_appearance(2, two);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const double diff = max_appearance_weight_difference(one, two);
+  std::printf("[ ddp ] appearance, 12 steps: largest weight difference, 2 processes vs 1: %.3g\n", diff);
+  EXPECT_LT(diff, 1e-4);
+  // Every logged number (loss, L1, perceptual, alpha, KL, regressor, held-out L1) alike.
+  for (int column : {2, 3, 4, 5, 6, 7, 9}) {
+    const auto v1 = csv_column(a.dir.file("one.csv"), column), v2 = csv_column(a.dir.file("two.csv"), column);
+    ASSERT_EQ(v1.size(), 2u);
+    ASSERT_EQ(v2.size(), 2u);
+    for (size_t k = 0; k < 2; ++k) EXPECT_NEAR(v1[k], v2[k], 1e-4 * std::abs(v1[k]) + 1e-7) << "column " << column;
+  }
+  EXPECT_TRUE(fs::exists(a.dir.file("two.grid.png")));
+  EXPECT_FALSE(fs::exists(two + ".ckpt")) << "the main process removes its checkpoint at the end";
+}
+
+TEST(DistributedTraining, AppearanceResumesWithAnotherNumberOfProcesses) {
+  const AppearanceSetup& a = appearance_setup();
+  const std::string whole = a.dir.file("whole.pt"), part = a.dir.file("part.pt"), back = a.dir.file("back.pt");
+  ASSERT_EQ(train_appearance(1, whole).exit_code, 0);
+  auto r = train_appearance(2, part, " --stop-after 6", 29561);  // 2 processes, then 1
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ASSERT_TRUE(fs::exists(part + ".ckpt"));
+  r = train_appearance(1, part, " --resume");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_LT(max_appearance_weight_difference(whole, part), 1e-4);
+  r = train_appearance(1, back, " --stop-after 3");  // 1 process, then 2
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = train_appearance(2, back, " --resume", 29571);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_LT(max_appearance_weight_difference(whole, back), 1e-4);
+}
+
+TEST(DistributedTraining, AppearanceTimeBudgetStopsEveryProcessAtTheSameStep) {
+  // With dropout on (each process its own masks) and a budget that ends after the first steps:
+  // both processes must stop together (one waiting alone for the other would hang), the main
+  // process writes the model and keeps the checkpoint.
+  const AppearanceSetup& a = appearance_setup();
+  const std::string out = a.dir.file("budget.pt");
+  const auto r = train_appearance(2, out, " --steps 100000 --minutes 0.002", 29581, a.dropout);
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const appearance::AppearanceModel m = appearance::load_appearance_model(out);
+  EXPECT_GT(m.steps_trained, 0);
+  EXPECT_LT(m.steps_trained, 100000);
+  EXPECT_TRUE(fs::exists(out + ".ckpt"));
 }
 
 TEST(DistributedTraining, LaunchVariables) {
