@@ -15,7 +15,7 @@ option(REENACT_BUILD_BENCH "Build the benchmarks in bench/" ON)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs photo)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs photo video calib3d)
 find_package(spdlog REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -21,9 +21,11 @@ add_library(reenact_pipeline
   cli/train_appearance.cpp
   cli/appearance_render.cpp
   clean_plate.cpp
+  camera_motion.cpp
   interrupt.cpp
   transfer/tracked_video.cpp
   transfer/reenactment_video.cpp
+  transfer/backdrop.cpp
   transfer/appearance_fit.cpp
   transfer/debug_viewer.cpp
   cli/transfer.cpp

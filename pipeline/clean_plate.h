@@ -4,14 +4,22 @@
 // (OpenCV's Telea) and reported.
 //
 // In: frames (CV_8UC3, one size) and their person masks (CV_8U, 255 = person; empty = no person
-// on that frame). Out: the plate and its hole mask. No state.
+// on that frame); optionally per frame the pixels it saw at all (CV_8U, 255 = seen; not dilated:
+// the part of the reference a warped hand-held frame covers). Out: the plate and its hole mask.
+//
+// A hand-held video (pipeline/camera_motion.h): build_aligned_clean_plate warps each frame (its
+// exposure divided out) and its mask into the reference frame first; the plate is then the
+// reference frame's background.
 //
 //   CleanPlate plate = build_clean_plate(frames, masks, {});
+//   CleanPlate aligned = build_aligned_clean_plate(frames, masks, alignments, {});
 #pragma once
 
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
+
+#include "pipeline/camera_motion.h"
 
 namespace reenact::pipeline {
 
@@ -30,6 +38,15 @@ struct CleanPlate {
 
 // Error(kInput) for no frames, frames of different sizes or masks that do not match them.
 CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,
-                             const CleanPlateOptions& options);
+                             const CleanPlateOptions& options, const std::vector<cv::Mat>& seen = {});
+
+// alignments[i]: frames[i]'s transform to the reference and exposure. Frames whose alignment
+// failed are left out (Error(kInput) if none is left).
+CleanPlate build_aligned_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,
+                                     const std::vector<FrameAlignment>& alignments, const CleanPlateOptions& options);
+
+// A frame of the video as the camera of `alignment` saw the reference's `plate` (its exposure
+// applied): the background behind that frame's person.
+cv::Mat plate_in_frame(const cv::Mat& plate, const FrameAlignment& alignment);
 
 }  // namespace reenact::pipeline

@@ -303,8 +303,9 @@ struct RenderJob {
   Source* source = nullptr;  // transfer only
   const TrackedVideo& target;
   int64_t at = 0;
-  std::vector<ProjectedMotion> motions;  // one per sample (transfer: one)
+  std::vector<ProjectedMotion> motions;  // one per sample (transfer: one), placed on the backdrop
   std::shared_ptr<appearance::Renderer> renderer;
+  std::shared_ptr<Backdrop> backdrop;
 };
 
 // Renders, composites and encodes; writes the debug panels. Returns the output's size.
@@ -314,7 +315,7 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   const io::Rational rate = output_rate(o, job.target.video);
   const double fps_out = rate.value();
   std::vector<Compositor> comps;
-  for (const ProjectedMotion& m : job.motions) comps.emplace_back(job.renderer, job.target.plate, m.joints, fps_out);
+  for (const ProjectedMotion& m : job.motions) comps.emplace_back(job.renderer, job.backdrop, m.joints, fps_out);
   const int64_t T = comps.front().frames();
   std::optional<FrameCursor> target_frames;
   if (o.side_by_side) target_frames.emplace(job.target.video, job.at);
@@ -359,7 +360,7 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
         DebugFrame d;
         d.source_joints = sj;
         if (!src.empty()) d.source = sj ? draw_skeleton(src, *sj, {0, 200, 255}, std::max(2, src.rows / 240)) : src;
-        cv::Mat dim = job.target.plate * 0.5;
+        cv::Mat dim = c.background * 0.5;
         d.skeleton = draw_skeleton(dim, job.motions.front().joints[t], {80, 255, 80}, std::max(2, dim.rows / 240));
         d.stickman = c.stickman;
         d.crop = c.crop.bgr;
@@ -384,6 +385,14 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   return size;
 }
 
+// The target's camera motion for --json and run.json: how the output was composited and why.
+json camera_json(const CameraMotion& m, Backdrop::Mode mode) {
+  return {{"compositing", to_string(mode)}, {"static", m.is_static}, {"aligned", m.aligned},
+          {"measurable", m.measurable}, {"reference_frame", m.reference}, {"failed_frames", m.failed},
+          {"max_corner_shift_px", m.max_corner_shift_px}, {"median_rms_px", m.median_rms_px},
+          {"min_inlier_fraction", m.min_inlier_fraction}, {"seconds", m.seconds}, {"summary", m.summary()}};
+}
+
 json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int64_t at, const cv::Size& size,
                     int64_t frames, double fps_out) {
   return {{"output", o.out},
@@ -394,7 +403,8 @@ json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int6
           {"duration_s", frames / fps_out},
           {"start_frame", at},
           {"target", {{"video", target.video}, {"frames", target.joints.size()}, {"fps", target.fps},
-                      {"cached", target.from_cache}, {"plate_hole_fraction", target.plate_hole_fraction}}},
+                      {"cached", target.from_cache}, {"plate_hole_fraction", target.plate_hole_fraction},
+                      {"camera", camera_json(target.camera_motion, Backdrop::mode_for(target))}}},
           {"behavior_model", o.behavior_model}};
 }
 
@@ -497,11 +507,12 @@ int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
   const PoseSequence result = behavior::transfer(model, source.body, target.body, at);
   const double fps_out = output_rate(o, o.target).value();
   const json windows = behavior_windows(model, &source.body, result, fps_out);
-  std::vector<ProjectedMotion> motions{project_into(result, target, at, fps_out)};
+  const auto backdrop = std::make_shared<Backdrop>(target, at, fps_out);
+  std::vector<ProjectedMotion> motions{project_into(result, target, at, fps_out, backdrop.get())};
   timings.add("behavior", t1);
 
   json appearance_info;
-  RenderJob job{o, g, &source, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info)};
+  RenderJob job{o, g, &source, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info), backdrop};
   if (debug) debug->set_sizes(source.width, source.height, target.width, target.height);
   const cv::Size size = render_and_encode(job, timings, debug);
   json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
@@ -536,12 +547,13 @@ int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
   const auto from = o.from == "prior" ? behavior::SampleFrom::kPrior : behavior::SampleFrom::kFlow;
   const std::vector<PoseSequence> samples = behavior::sample(model, target.body, at, o.count, from, o.seed, o.windows);
   const double fps_out = output_rate(o, o.target).value();
+  const auto backdrop = std::make_shared<Backdrop>(target, at, fps_out);
   std::vector<ProjectedMotion> motions;
-  for (const PoseSequence& s : samples) motions.push_back(project_into(s, target, at, fps_out));
+  for (const PoseSequence& s : samples) motions.push_back(project_into(s, target, at, fps_out, backdrop.get()));
   const json windows = behavior_windows(model, nullptr, samples.front(), fps_out);
   timings.add("behavior", t1);
   json appearance_info;
-  RenderJob job{o, g, nullptr, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info)};
+  RenderJob job{o, g, nullptr, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info), backdrop};
   if (debug) debug->set_sizes(target.width, target.height, target.width, target.height);
   const cv::Size size = render_and_encode(job, timings, debug);
   json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);

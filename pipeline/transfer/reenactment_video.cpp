@@ -29,7 +29,8 @@ double mean_distance(const BodyKeypoints& a, const BodyKeypoints& b, double unit
 
 }  // namespace
 
-ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out) {
+ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out,
+                             const Backdrop* backdrop) {
   if (at < 0 || at >= target.body.frames || !target.joints[at])
     throw Error(ErrorCode::kInput, "frame " + std::to_string(at) + " of the target '" + target.video + "' has no pose");
   ProjectedMotion out;
@@ -66,11 +67,10 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
   const int W = target.width, H = target.height;
   for (int64_t t = 0; t < out.poses.frames; ++t) {
     BodyKeypoints k = project(out.poses, t);
+    for (auto& p : k.px) p = (out.scale * p.cast<double>() + out.offset).cast<float>();
+    if (backdrop) k = backdrop->place(t, k);
     bool outside = false;
-    for (auto& p : k.px) {
-      p = (out.scale * p.cast<double>() + out.offset).cast<float>();
-      outside |= p.x() < 0 || p.y() < 0 || p.x() >= W || p.y() >= H;
-    }
+    for (const auto& p : k.px) outside |= p.x() < 0 || p.y() < 0 || p.x() >= W || p.y() >= H;
     out.frames_leaving += outside;
     out.joints.push_back(k);
   }
@@ -79,9 +79,9 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
   return out;
 }
 
-Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, cv::Mat plate, std::vector<BodyKeypoints> joints,
-                       double fps)
-    : renderer_(std::move(renderer)), plate_(std::move(plate)), joints_(std::move(joints)) {
+Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shared_ptr<Backdrop> backdrop,
+                       std::vector<BodyKeypoints> joints, double fps)
+    : renderer_(std::move(renderer)), backdrop_(std::move(backdrop)), joints_(std::move(joints)) {
   std::vector<std::optional<appearance::CropBox>> raw;
   for (const auto& k : joints_) raw.emplace_back(appearance::crop_box_for(k, {}));
   if (!raw.empty()) boxes_ = appearance::smooth_boxes(raw, fps, {});
@@ -104,7 +104,8 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
     f.crop = std::move(rendered[t - first]);
     // The alpha's faint tail (a few /255 far from the body) would tint the plate: cut it.
     cv::threshold(f.crop.alpha, f.crop.alpha, 6, 255, cv::THRESH_TOZERO);
-    f.frame = plate_.clone();
+    f.background = backdrop_->frame(t);
+    f.frame = f.background.clone();
     appearance::paste_crop(f.frame, f.crop.bgr, f.crop.alpha, f.box);
     const cv::Mat s = appearance::draw_stickman(crops[t - first], S, stick);
     std::vector<cv::Mat> ch;

@@ -4,13 +4,14 @@
 //   project_into  3D poses -> the target's frame rate and image pixels, with the target camera;
 //                 a 2D similarity fitted on the start posture absorbs the lifting's depth error,
 //                 so frame 0 stands exactly where the target person stands
-//   Compositor    per output frame: crop box (smoothed), stickman, rendered crop + alpha,
-//                 composited over the clean plate (pixels the alpha leaves free are the plate's)
+//   Compositor    per output frame: the joints placed on its backdrop (transfer/backdrop.h: the
+//                 clean plate, or a hand-held target's frame), crop box (smoothed), stickman,
+//                 rendered crop + alpha, composited over the backdrop (pixels the alpha leaves free)
 //   FrameCursor   frames of a video by index, read forward (the side-by-side and debug panels)
 //   pose_consistency  BlazePose re-detected on the output against the poses it was rendered from
 //
 //   ProjectedMotion m = project_into(result, target, at, target.fps);
-//   Compositor c(renderer, target.plate, m.joints, target.fps);
+//   Compositor c(renderer, std::make_shared<Backdrop>(target, at, fps), m.joints, fps);
 //   for (int64_t t = 0; t < c.frames(); t += 8) for (auto& f : c.compose(t, 8)) writer.write(f.frame);
 #pragma once
 
@@ -28,6 +29,7 @@
 #include "io/frame.h"
 #include "io/pose_sequence.h"
 #include "io/video_reader.h"
+#include "pipeline/transfer/backdrop.h"
 #include "pipeline/transfer/tracked_video.h"
 
 namespace reenact::pipeline {
@@ -40,12 +42,15 @@ struct ProjectedMotion {
   int64_t frames_leaving = 0;                     // frames with a joint outside the picture
 };
 
-// `motion`: 3D poses in target.body's frame (frame 0 = the target's posture at `at`).
+// `motion`: 3D poses in target.body's frame (frame 0 = the target's posture at `at`); with a
+// backdrop the joints are placed on its frames (a hand-held target's camera moves them).
 // Error(kInput) if target frame `at` has no pose.
-ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out);
+ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out,
+                             const Backdrop* backdrop = nullptr);
 
 struct ComposedFrame {
-  cv::Mat frame;                     // CV_8UC3, the plate's size
+  cv::Mat frame;                     // CV_8UC3, the target's size
+  cv::Mat background;                // the backdrop it was composited over
   appearance::RenderedCrop crop;     // S x S, over grey and its alpha
   cv::Mat stickman;                  // CV_8UC3 S x S, the shape input in colour
   appearance::CropBox box;
@@ -53,8 +58,8 @@ struct ComposedFrame {
 
 class Compositor {
  public:
-  // plate: CV_8UC3 background; joints: image px per output frame.
-  Compositor(std::shared_ptr<appearance::Renderer> renderer, cv::Mat plate,
+  // joints: per output frame, placed on the backdrop's frames (project_into with the backdrop).
+  Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shared_ptr<Backdrop> backdrop,
              std::vector<appearance::BodyKeypoints> joints, double fps);
   int64_t frames() const { return static_cast<int64_t>(joints_.size()); }
   // Frames [first, first + count) (clipped to frames()), rendered as one batch.
@@ -66,7 +71,7 @@ class Compositor {
  private:
   double network_s_ = 0, composite_s_ = 0;
   std::shared_ptr<appearance::Renderer> renderer_;
-  cv::Mat plate_;
+  std::shared_ptr<Backdrop> backdrop_;
   std::vector<appearance::BodyKeypoints> joints_;
   std::vector<appearance::CropBox> boxes_;
 };

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <optional>
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -15,6 +16,7 @@
 #include "pipeline/clean_plate.h"
 #include "pipeline/file_output.h"
 #include "pipeline/interrupt.h"
+#include "pipeline/transfer/backdrop.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_config.h"
 #include "pose/pose_models.h"
@@ -24,7 +26,7 @@ namespace reenact::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr const char* kCacheFormat = "reenact-track-cache-1";
+constexpr const char* kCacheFormat = "reenact-track-cache-2";  // 2: camera motion
 
 uint64_t fnv1a(const char* data, size_t n, uint64_t h = 1469598103934665603ull) {
   for (size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 1099511628211ull;
@@ -73,6 +75,82 @@ TrackedVideo from_track_npz(const io::NpzArchive& npz, const std::string& video)
     v.joints[t] = kp;
   }
   return v;
+}
+
+io::NpzArchive camera_to_npz(const CameraMotion& m) {
+  io::NpzArchive a;
+  const int64_t T = static_cast<int64_t>(m.frames.size());
+  std::vector<double> h, rms, inl, corner, gain;
+  std::vector<int32_t> points;
+  std::vector<uint8_t> ok;
+  for (const FrameAlignment& f : m.frames) {
+    for (int i = 0; i < 9; ++i) h.push_back(f.to_reference(i / 3, i % 3));
+    rms.push_back(f.rms_px), inl.push_back(f.inlier_fraction), corner.push_back(f.corner_shift_px);
+    for (int c = 0; c < 3; ++c) gain.push_back(f.gain[c]);
+    points.push_back(f.points), ok.push_back(f.ok);
+  }
+  a.set("to_reference", io::NpyArray::doubles(h, {T, 3, 3}));
+  a.set("rms_px", io::NpyArray::doubles(rms, {T}));
+  a.set("inlier_fraction", io::NpyArray::doubles(inl, {T}));
+  a.set("corner_shift_px", io::NpyArray::doubles(corner, {T}));
+  a.set("gain_bgr", io::NpyArray::doubles(gain, {T, 3}));
+  a.set("points", io::NpyArray::int32s(points, {T}));
+  a.set("ok", io::NpyArray::bools(ok, {T}));
+  a.set("summary", io::NpyArray::doubles({double(m.reference), double(m.is_static), double(m.aligned),
+                                          double(m.measurable), double(m.failed), m.max_corner_shift_px,
+                                          m.median_rms_px, m.min_inlier_fraction, m.seconds}, {9}));
+  return a;
+}
+
+CameraMotion camera_from_npz(const io::NpzArchive& a, int64_t frames) {
+  CameraMotion m;
+  const std::vector<double> h = a.get("to_reference").to_doubles(), rms = a.get("rms_px").to_doubles(),
+                            inl = a.get("inlier_fraction").to_doubles(), corner = a.get("corner_shift_px").to_doubles(),
+                            gain = a.get("gain_bgr").to_doubles(), s = a.get("summary").to_doubles();
+  const std::vector<int64_t> points = a.get("points").to_ints(), ok = a.get("ok").to_ints();
+  const size_t T = rms.size();
+  if (static_cast<int64_t>(T) != frames || h.size() != 9 * T || inl.size() != T || corner.size() != T ||
+      gain.size() != 3 * T || points.size() != T || ok.size() != T || s.size() != 9)
+    throw Error(ErrorCode::kInput, "camera motion arrays do not match the track");
+  for (size_t t = 0; t < T; ++t) {
+    FrameAlignment f;
+    for (int i = 0; i < 9; ++i) f.to_reference(i / 3, i % 3) = h[9 * t + i];
+    f.rms_px = rms[t], f.inlier_fraction = inl[t], f.corner_shift_px = corner[t];
+    f.gain = {gain[3 * t], gain[3 * t + 1], gain[3 * t + 2]};
+    f.points = static_cast<int>(points[t]), f.ok = ok[t] != 0;
+    m.frames.push_back(f);
+  }
+  m.reference = static_cast<int64_t>(s[0]), m.is_static = s[1] != 0, m.aligned = s[2] != 0, m.measurable = s[3] != 0;
+  m.failed = static_cast<int64_t>(s[4]), m.max_corner_shift_px = s[5], m.median_rms_px = s[6];
+  m.min_inlier_fraction = s[7], m.seconds = s[8];
+  return m;
+}
+
+// A static camera's motion for every frame, from the check on some of them.
+CameraMotion static_motion(const CameraMotion& check, int64_t frames) {
+  CameraMotion m = check;
+  m.frames.assign(static_cast<size_t>(frames), FrameAlignment{});
+  return m;
+}
+
+// Every frame aligned to the reference (a second decoding pass; the person masked by its tracked
+// joints' region).
+CameraMotion camera_motion_pass(const std::string& video, const TrackedVideo& v, const cv::Mat& reference_bgr,
+                                const cv::Mat& reference_mask, const FrameProgress& progress) {
+  io::VideoReader reader(video);
+  CameraAligner aligner(reference_bgr, reference_mask, CameraMotionOptions{}, 0);
+  const int64_t T = v.body.frames;
+  int64_t t = 0;
+  for (io::Frame f; t < T && reader.read(f); ++t) {
+    throw_if_interrupted();
+    const cv::Mat mask = v.joints[t] ? person_region(*v.joints[t], f.bgr.size()) : cv::Mat();
+    aligner.align(f.bgr, mask);
+    if (progress) progress(t + 1, T);
+  }
+  CameraMotion m = aligner.finish();
+  // A video that decodes fewer frames now than the track has: the rest hold the last frame's camera.
+  while (static_cast<int64_t>(m.frames.size()) < T) m.frames.push_back(m.frames.empty() ? FrameAlignment{} : m.frames.back());
+  return m;
 }
 
 }  // namespace
@@ -143,17 +221,18 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   const std::string config_text = r.config_path.empty() ? "" : read_text(r.config_path);
   const std::string key = text_hash(file_hash(video) + "|" + kCacheFormat + "|" + r.landmark_model + "|" + config_text +
                                     "|plate=" + (r.clean_plate ? std::to_string(r.plate_samples) : "no"));
-  fs::path npz_path, plate_path;
+  fs::path npz_path, plate_path, camera_path;
   if (r.use_cache) {
     const fs::path dir = cache_dir("tracks");
-    npz_path = dir / (key + ".npz"), plate_path = dir / (key + ".plate.png");
-    if (fs::exists(npz_path) && (!r.clean_plate || fs::exists(plate_path))) {
+    npz_path = dir / (key + ".npz"), plate_path = dir / (key + ".plate.png"), camera_path = dir / (key + ".camera.npz");
+    if (fs::exists(npz_path) && (!r.clean_plate || (fs::exists(plate_path) && fs::exists(camera_path)))) {
       try {
         TrackedVideo v = from_track_npz(io::NpzArchive::read(npz_path.string()), video);
         if (r.clean_plate) {
           v.plate = cv::imread(plate_path.string(), cv::IMREAD_COLOR);
           if (v.plate.cols != v.width || v.plate.rows != v.height)
             throw Error(ErrorCode::kInput, "clean plate '" + plate_path.string() + "' is unreadable");
+          v.camera_motion = camera_from_npz(io::NpzArchive::read(camera_path.string()), v.body.frames);
         }
         v.from_cache = true;
         spdlog::info("{} '{}': pose track from the cache ({})", r.what, video, npz_path.string());
@@ -173,13 +252,29 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   const int64_t every = std::max<int64_t>(1, total / std::max(r.plate_samples, 1));
   std::vector<pose::FramePose> frames;
   std::vector<cv::Mat> plate_frames, plate_masks;
+  std::vector<int64_t> plate_indices;
+  // Camera motion, first a check on every kCheckEvery-th frame (about 1 ms per frame of video at 720p);
+  // only a camera that moves is aligned frame by frame, in a second pass (camera_motion_pass).
+  // The first frame is the reference.
+  constexpr int64_t kCheckEvery = 16;
+  std::optional<CameraAligner> aligner;
+  cv::Mat reference_bgr, reference_mask;
   const auto t0 = std::chrono::steady_clock::now();
   for (io::Frame f; reader.read(f);) {
     throw_if_interrupted();
     pose::FramePose p = tracker.process(f);
+    if (r.clean_plate && frames.size() % kCheckEvery == 0) {
+      const cv::Mat mask = p.found ? p.mask : cv::Mat();
+      if (!aligner) {
+        aligner.emplace(f.bgr, mask, CameraMotionOptions{}, static_cast<int64_t>(frames.size()));
+        reference_bgr = f.bgr.clone(), reference_mask = mask.clone();
+      }
+      aligner->align(f.bgr, mask);
+    }
     if (r.clean_plate && f.index % every == 0 && static_cast<int>(plate_frames.size()) < r.plate_samples) {
       plate_frames.push_back(f.bgr.clone());
       plate_masks.push_back(p.found ? p.mask.clone() : cv::Mat());
+      plate_indices.push_back(static_cast<int64_t>(frames.size()));
     }
     p.mask.release();
     frames.push_back(std::move(p));
@@ -198,7 +293,24 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   TrackedVideo v = from_track_npz(npz, video);
   v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (r.clean_plate) {
-    const CleanPlate plate = build_clean_plate(plate_frames, plate_masks, {});
+    const CameraMotion check = aligner->finish();
+    v.camera_motion = check.is_static ? static_motion(check, v.body.frames)
+                                      : camera_motion_pass(video, v, reference_bgr, reference_mask, progress);
+    v.camera_motion.seconds += check.seconds;
+    const CameraMotion& m = v.camera_motion;
+    spdlog::info("{} '{}': {} ({:.1f} s)", r.what, video, m.summary(), m.seconds);
+    if (!m.aligned)
+      spdlog::warn("{} '{}': the frames cannot be aligned to one background (a moving camera with parallax, or a pan "
+                   "beyond the first frame); the person will be composited over the target's own frames, the "
+                   "target person inpainted", r.what, video);
+    CleanPlate plate;
+    if (m.is_static || !m.aligned) {
+      plate = build_clean_plate(plate_frames, plate_masks, {});
+    } else {
+      std::vector<FrameAlignment> sample_alignment;
+      for (int64_t i : plate_indices) sample_alignment.push_back(m.frames.at(static_cast<size_t>(i)));
+      plate = build_aligned_clean_plate(plate_frames, plate_masks, sample_alignment, {});
+    }
     v.plate = plate.bgr;
     v.plate_hole_fraction = plate.hole_fraction;
     if (plate.hole_fraction > 0.01)
@@ -207,7 +319,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   }
   if (r.use_cache) {
     npz.write(npz_path.string());
-    if (r.clean_plate) write_png(v.plate, plate_path);
+    if (r.clean_plate) write_png(v.plate, plate_path), camera_to_npz(v.camera_motion).write(camera_path.string());
   }
   return v;
 }

@@ -2,8 +2,11 @@
 // the 17 joints in image pixels per frame, and (for a target) the clean plate of its background —
 // computed once per video content and settings, and cached.
 //
+// A target's camera motion (pipeline/camera_motion.h) is measured in the same pass, and a
+// hand-held target's plate built in its reference frame.
+//
 // Cache: $XDG_CACHE_HOME/reenact/tracks/ (else ~/.cache/reenact/tracks/), one `<key>.npz` (the
-// pose track file of `reenact pose`) and `<key>.plate.png` per video; key = FNV-1a 64 of the
+// pose track file of `reenact pose`), `<key>.plate.png` and `<key>.camera.npz` per video; key = FNV-1a 64 of the
 // video's bytes and of the settings (landmark model, pose config, plate settings, format version).
 // Entries are written atomically; a corrupt entry is recomputed (warned), never trusted.
 //
@@ -22,6 +25,7 @@
 
 #include "appearance/stickman.h"
 #include "io/pose_sequence.h"
+#include "pipeline/camera_motion.h"
 #include "pose/lifting.h"
 
 namespace reenact::pipeline {
@@ -43,8 +47,10 @@ struct TrackedVideo {
   PoseSequence body;                                          // H36M-17, lifted, camera-fixed
   pose::LiftedCamera camera;
   std::vector<std::optional<appearance::BodyKeypoints>> joints;  // [frames] image px, visibility
-  cv::Mat plate;                                              // CV_8UC3 frame size (clean_plate)
+  cv::Mat plate;                                              // CV_8UC3 frame size (clean_plate), in
+                                                              // camera_motion's reference frame
   double plate_hole_fraction = 0;
+  CameraMotion camera_motion;                                 // (clean_plate) hand-held or static
   bool from_cache = false;
   double seconds = 0;                                         // spent tracking (0 on a cache hit)
 };

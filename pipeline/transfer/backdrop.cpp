@@ -1,0 +1,115 @@
+#include "pipeline/transfer/backdrop.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
+
+#include "io/skeleton.h"
+#include "pipeline/clean_plate.h"
+#include "pipeline/transfer/reenactment_video.h"
+
+namespace reenact::pipeline {
+namespace {
+
+using appearance::BodyKeypoints;
+
+Eigen::Vector2f apply(const cv::Matx33d& h, const Eigen::Vector2f& p) {
+  const cv::Vec3d q = h * cv::Vec3d(p.x(), p.y(), 1);
+  return {static_cast<float>(q[0] / q[2]), static_cast<float>(q[1] / q[2])};
+}
+
+// Frame f's alignment, or where its own fit failed the nearest good frame's camera.
+FrameAlignment nearest_good(const CameraMotion& m, int64_t f) {
+  const int64_t n = static_cast<int64_t>(m.frames.size());
+  for (int64_t d = 0; d < n; ++d) {
+    if (f - d >= 0 && f - d < n && m.frames[f - d].ok) return m.frames[f - d];
+    if (f + d >= 0 && f + d < n && m.frames[f + d].ok) return m.frames[f + d];
+  }
+  return {};
+}
+
+}  // namespace
+
+std::string to_string(Backdrop::Mode mode) {
+  switch (mode) {
+    case Backdrop::Mode::kStatic: return "static";
+    case Backdrop::Mode::kAligned: return "aligned";
+    case Backdrop::Mode::kInpainted: return "inpainted";
+  }
+  return "?";
+}
+
+Backdrop::Mode Backdrop::mode_for(const TrackedVideo& target) {
+  const CameraMotion& m = target.camera_motion;
+  const bool known = static_cast<int64_t>(m.frames.size()) == target.body.frames;
+  if (!known || m.is_static) return Mode::kStatic;
+  return m.aligned ? Mode::kAligned : Mode::kInpainted;
+}
+
+Backdrop::Backdrop(const TrackedVideo& target, int64_t at, double fps_out)
+    : target_(target), at_(at), step_(fps_out > 0 ? target.fps / fps_out : 1), mode_(mode_for(target)) {
+  if (mode_ == Mode::kInpainted) cursor_ = std::make_unique<FrameCursor>(target.video, at);
+}
+
+Backdrop::~Backdrop() = default;
+
+int64_t Backdrop::target_frame(int64_t t) const {
+  const int64_t last = std::max<int64_t>(0, target_.body.frames - 1);
+  return std::clamp<int64_t>(at_ + static_cast<int64_t>(std::floor(t * step_ + 1e-9)), 0, last);
+}
+
+BodyKeypoints Backdrop::place(int64_t t, const BodyKeypoints& k) const {
+  if (mode_ != Mode::kAligned) return k;
+  // Frame at -> reference -> the output frame's target frame.
+  const cv::Matx33d h = nearest_good(target_.camera_motion, target_frame(t)).to_reference.inv() *
+                        nearest_good(target_.camera_motion, at_).to_reference;
+  BodyKeypoints out = k;
+  for (auto& p : out.px) p = apply(h, p);
+  return out;
+}
+
+cv::Mat Backdrop::frame(int64_t t) {
+  const int64_t f = target_frame(t);
+  if (mode_ == Mode::kStatic) return target_.plate.clone();
+  if (mode_ == Mode::kAligned) return plate_in_frame(target_.plate, nearest_good(target_.camera_motion, f));
+  if (auto it = recent_.find(f); it != recent_.end()) return it->second.clone();
+  cv::Mat image = cursor_->at(f).clone();
+  // The tracked person's region on this frame (else the nearest tracked frame's), inpainted at a
+  // quarter of the size (Telea's cost grows with the region) and pasted back into the region only.
+  std::optional<BodyKeypoints> joints;
+  for (int64_t d = 0; d < static_cast<int64_t>(target_.joints.size()) && !joints; ++d) {
+    if (f - d >= 0 && target_.joints[f - d]) joints = target_.joints[f - d];
+    else if (f + d < static_cast<int64_t>(target_.joints.size()) && target_.joints[f + d]) joints = target_.joints[f + d];
+  }
+  if (joints) {
+    const cv::Mat region = person_region(*joints, image.size());
+    cv::Mat small, small_mask, filled, up;
+    const double s = std::min(1.0, 480.0 / std::max(image.cols, image.rows));
+    cv::resize(image, small, {}, s, s, cv::INTER_AREA);
+    cv::resize(region, small_mask, small.size(), 0, 0, cv::INTER_NEAREST);
+    cv::inpaint(small, small_mask, filled, 5, cv::INPAINT_TELEA);
+    cv::resize(filled, up, image.size(), 0, 0, cv::INTER_LINEAR);
+    up.copyTo(image, region);
+  }
+  recent_[f] = image;
+  while (recent_.size() > 32) recent_.erase(recent_.begin());
+  return image.clone();
+}
+
+cv::Mat person_region(const BodyKeypoints& k, cv::Size size) {
+  cv::Mat m(size, CV_8U, cv::Scalar(0));
+  const float torso = (k.px[h36m::kThorax] - k.px[h36m::kPelvis]).norm();
+  const int width = std::max(6, static_cast<int>(std::lround(torso * 0.35)));
+  auto pt = [&](int j) { return cv::Point(cvRound(k.px[j].x()), cvRound(k.px[j].y())); };
+  for (const auto& [p, c] : Skeleton::h36m17().bones()) cv::line(m, pt(p), pt(c), cv::Scalar(255), width, cv::LINE_8);
+  const std::vector<cv::Point> body = {pt(h36m::kLShoulder), pt(h36m::kRShoulder), pt(h36m::kRHip), pt(h36m::kLHip)};
+  cv::fillConvexPoly(m, body, cv::Scalar(255));
+  const float head = std::max(8.0f, (k.px[h36m::kHeadTop] - k.px[h36m::kNeckNose]).norm());
+  cv::circle(m, pt(h36m::kHeadTop), cvRound(head * 1.1), cv::Scalar(255), cv::FILLED);
+  cv::dilate(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, {width + 1, width + 1}));
+  return m;
+}
+
+}  // namespace reenact::pipeline

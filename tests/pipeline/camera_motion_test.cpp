@@ -1,0 +1,184 @@
+// Hand-held targets (issue 16) on a real static-camera clip (the dumbbell video: a furnished room)
+// made hand-held by a known synthetic shake: a random similarity per frame (±12 px, ±1°, ±1 %
+// zoom) and a random exposure gain (±6 %). The pose pass must recover every frame's transform to
+// within 1 px at the corners and the exposure to 1 %, see the original as static, and build a
+// plate from the shaken clip that matches the original's plate; the backdrop puts that plate back
+// into each shaken frame.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <chrono>
+#include <random>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "io/video_reader.h"
+#include "io/video_writer.h"
+#include "pipeline/camera_motion.h"
+#include "pipeline/clean_plate.h"
+#include "pipeline/transfer/backdrop.h"
+#include "pipeline/transfer/tracked_video.h"
+#include "tests/support/test_support.h"
+
+namespace reenact::pipeline {
+namespace {
+
+constexpr int kFrames = 75;
+
+struct Shaken {
+  test::TempDir dir;
+  std::string original = dir.file("still.mp4"), shaken = dir.file("shaken.mp4");
+  std::vector<cv::Matx33d> shake;  // shaken px -> original px, per frame
+  std::vector<double> gain;
+  cv::Size size;
+  TrackedVideo still, moving;
+  Shaken() {
+    io::VideoReader reader(test::data_file("videos/sports2d_demo5_dumbbell_lateral_raise.mp4"));
+    size = {reader.frame_width(), reader.frame_height()};
+    io::WriterOptions w;
+    w.fps = reader.info().fps;
+    w.crf = 12;
+    w.preset = "veryfast";
+    io::VideoWriter a(original, size.width, size.height, w), b(shaken, size.width, size.height, w);
+    std::mt19937 rng(16);
+    std::uniform_real_distribution<double> u(-1, 1);
+    const cv::Point2d c(size.width / 2.0, size.height / 2.0);
+    io::Frame f;
+    for (int t = 0; t < kFrames && reader.read(f); ++t) {
+      const double z = 0.9 * (1 + 0.01 * u(rng)), th = u(rng) * CV_PI / 180, dx = 12 * u(rng), dy = 12 * u(rng);
+      const double ca = z * std::cos(th), sa = z * std::sin(th);
+      // p_orig = c + z R (p - c) + d
+      const cv::Matx33d s(ca, -sa, c.x - ca * c.x + sa * c.y + dx, sa, ca, c.y - sa * c.x - ca * c.y + dy, 0, 0, 1);
+      shake.push_back(s);
+      gain.push_back(1 + 0.06 * u(rng));
+      cv::Mat out;
+      cv::warpPerspective(f.bgr, out, s, size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
+      out.convertTo(out, -1, gain.back());
+      a.write(f.bgr);
+      b.write(out);
+    }
+    a.close(), b.close();
+    TrackingRequest r;
+    r.clean_plate = true;
+    r.use_cache = false;
+    still = track_video(original, r);
+    moving = track_video(shaken, r);
+  }
+};
+
+Shaken& shaken() {
+  static Shaken s;
+  return s;
+}
+
+TEST(CameraMotion, RecoversASyntheticShakeToWithinAPixelAtTheCorners) {
+  Shaken& s = shaken();
+  const CameraMotion& m = s.moving.camera_motion;
+  ASSERT_EQ(static_cast<int>(m.frames.size()), kFrames);
+  EXPECT_FALSE(m.is_static);
+  EXPECT_TRUE(m.aligned) << m.summary();
+  EXPECT_EQ(m.failed, 0) << m.summary();
+  double worst = 0, worst_gain = 0, mean = 0;
+  for (int t = 0; t < kFrames; ++t) {
+    const cv::Matx33d truth = s.shake[0].inv() * s.shake[t];  // shaken t -> shaken 0
+    const double e = corner_distance(m.frames[t].to_reference, truth, s.size);
+    worst = std::max(worst, e), mean += e / kFrames;
+    for (int c = 0; c < 3; ++c) worst_gain = std::max(worst_gain, std::abs(m.frames[t].gain[c] / (s.gain[t] / s.gain[0]) - 1));
+  }
+  std::printf("[ camera ] %s\n[ camera ] corner error vs the applied shake: mean %.3f px, worst %.3f px; exposure "
+              "error worst %.2f %%; %.1f ms per frame\n", m.summary().c_str(), mean, worst, 100 * worst_gain,
+              1000 * m.seconds / kFrames);
+  EXPECT_LT(worst, 1.0);
+  EXPECT_LT(worst_gain, 0.01);
+}
+
+TEST(CameraMotion, TheStillOriginalIsStatic) {
+  const CameraMotion& m = shaken().still.camera_motion;
+  std::printf("[ camera ] original: %s\n", m.summary().c_str());
+  EXPECT_TRUE(m.is_static) << m.summary();
+  EXPECT_EQ(Backdrop::mode_for(shaken().still), Backdrop::Mode::kStatic);
+}
+
+TEST(CameraMotion, ThePlateOfTheShakenClipMatchesTheOriginals) {
+  Shaken& s = shaken();
+  // The original's plate seen by the shaken clip's reference camera (frame 0, its exposure).
+  cv::Mat expected;
+  cv::warpPerspective(s.still.plate, expected, s.shake[0], s.size, cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                      cv::BORDER_REPLICATE);
+  expected.convertTo(expected, -1, s.gain[0]);
+  // Compared away from the border (a 1 % zoom or 1° turn brings in unseen edge pixels).
+  const cv::Rect inner(40, 40, s.size.width - 80, s.size.height - 80);
+  auto error = [&](const cv::Mat& plate) {
+    cv::Mat d;
+    cv::absdiff(plate(inner), expected(inner), d);
+    return cv::mean(d)[0] / 3 + cv::mean(d)[1] / 3 + cv::mean(d)[2] / 3;
+  };
+  const double aligned = error(s.moving.plate);
+  // What the plate would be without alignment: the same samples, each frame's transform ignored.
+  std::vector<cv::Mat> frames, masks;
+  {
+    io::VideoReader reader(s.shaken);
+    io::Frame f;
+    for (int t = 0; reader.read(f); ++t)
+      if (t % 3 == 0) frames.push_back(f.bgr.clone()), masks.push_back(person_region(*s.moving.joints[t], s.size));
+  }
+  const double naive = error(build_clean_plate(frames, masks, {}).bgr);
+  std::printf("[ camera ] plate vs the original's: mean abs error %.2f (unaligned median: %.2f) grey levels\n", aligned,
+              naive);
+  EXPECT_LT(aligned, 3.0);
+  EXPECT_LT(aligned, 0.5 * naive);
+}
+
+TEST(CameraMotion, BackdropPutsThePlateBackIntoEachShakenFrame) {
+  Shaken& s = shaken();
+  ASSERT_EQ(Backdrop::mode_for(s.moving), Backdrop::Mode::kAligned);
+  Backdrop b(s.moving, 0, s.moving.fps);
+  io::VideoReader reader(s.shaken);
+  io::Frame f;
+  double worst = 0;
+  for (int t = 0; reader.read(f) && t < kFrames; ++t) {
+    if (t % 10 != 0) continue;
+    // Away from the person and the border, the backdrop is the shaken frame itself.
+    cv::Mat keep = person_region(*s.moving.joints[t], s.size) == 0;
+    cv::Mat border(s.size, CV_8U, cv::Scalar(0));
+    border(cv::Rect(30, 30, s.size.width - 60, s.size.height - 60)).setTo(255);
+    keep &= border;
+    cv::Mat d, grey;
+    cv::absdiff(b.frame(t), f.bgr, d);
+    cv::cvtColor(d, grey, cv::COLOR_BGR2GRAY);
+    worst = std::max(worst, cv::mean(grey, keep)[0]);
+    // A joint at the reference's pixel p lands where the shaken frame t shows that point.
+    appearance::BodyKeypoints k;
+    k.px.fill({400, 300});
+    const appearance::BodyKeypoints placed = b.place(t, k);
+    const cv::Vec3d q = (s.shake[t].inv() * s.shake[0]) * cv::Vec3d(400, 300, 1);
+    EXPECT_NEAR(placed.px[0].x(), q[0] / q[2], 1.0);
+    EXPECT_NEAR(placed.px[0].y(), q[1] / q[2], 1.0);
+  }
+  std::printf("[ camera ] backdrop vs the shaken frames outside the person: worst mean abs error %.2f\n", worst);
+  EXPECT_LT(worst, 4.0);
+}
+
+}  // namespace
+}  // namespace reenact::pipeline
+namespace reenact::pipeline {
+TEST(CameraMotionSurvey, DISABLED_SharedVideos) {
+  for (const char* v : {getenv("SURVEY_VIDEO") ? getenv("SURVEY_VIDEO") : "videos/openpose_video.avi", "videos/musepose_dance.mp4", "videos/sports2d_demo4_walk_sideview.mp4",
+                        "videos/romp_sample_video2_aerobics.mp4", "videos/sports2d_demo5_dumbbell_lateral_raise.mp4",
+                        "videos/ubc_fashion/91-3003CN5S.mp4", "videos/ubc_fashion/91BjuE6irxS.mp4"}) {
+    TrackingRequest r;
+    r.clean_plate = true;
+    r.use_cache = false;
+    const auto t0 = std::chrono::steady_clock::now();
+    TrackedVideo t = track_video(v[0] == '/' ? std::string(v) : test::data_file(v), r);
+    if (getenv("SURVEY_VIDEO")) { std::printf("SURVEY %s\n", t.camera_motion.summary().c_str()); break; }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("SURVEY %s: %s; mode %s; %lld frames, camera %.2f s of %.1f s tracking\n", v, t.camera_motion.summary().c_str(),
+                to_string(Backdrop::mode_for(t)).c_str(), (long long)t.body.frames, t.camera_motion.seconds, s);
+    cv::imwrite(std::string("/tmp/survey_") + std::to_string(std::hash<std::string>{}(v) % 1000) + ".png", t.plate);
+  }
+}
+}  // namespace reenact::pipeline
