@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <tuple>
+#include <utility>
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -33,6 +35,34 @@ double median(std::vector<double> v) {
   auto mid = v.begin() + v.size() / 2;
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
+}
+
+// frame ~ gain * reference + offset over one channel's background pixels, robustly (two rounds of
+// least squares without the pixels beyond 3 MADs: what moved, what the mask missed). A background of
+// one tone cannot tell gain from offset: the gain alone then.
+std::pair<double, double> fit_exposure(const std::vector<double>& r, const std::vector<double>& w) {
+  if (r.size() < 100) return {1.0, 0.0};
+  std::vector<uint8_t> keep(r.size(), 1);
+  double gain = 1, offset = 0;
+  for (int round = 0; round < 3; ++round) {
+    double n = 0, sr = 0, sw = 0, srr = 0, srw = 0;
+    for (size_t i = 0; i < r.size(); ++i)
+      if (keep[i]) n += 1, sr += r[i], sw += w[i], srr += r[i] * r[i], srw += r[i] * w[i];
+    if (n < 50) break;
+    const double var = srr / n - (sr / n) * (sr / n);
+    if (var < 100) {
+      gain = sw / std::max(sr, 1.0), offset = 0;
+    } else {
+      gain = (srw / n - sr / n * sw / n) / var;
+      offset = sw / n - gain * sr / n;
+    }
+    std::vector<double> res;
+    for (size_t i = 0; i < r.size(); ++i) res.push_back(std::abs(w[i] - gain * r[i] - offset));
+    const double mad = median(res);
+    for (size_t i = 0; i < r.size(); ++i) keep[i] = res[i] <= 3 * 1.4826 * mad + 1;
+  }
+  if (!(gain > 0.2 && gain < 5) || !std::isfinite(offset)) return {1.0, 0.0};
+  return {gain, offset};
 }
 
 }  // namespace
@@ -261,7 +291,7 @@ const FrameAlignment& CameraAligner::align(const cv::Mat& bgr, const cv::Mat& pe
       free.setTo(0, pw);
     }
     free &= valid;
-    std::vector<double> ratios[3];
+    std::vector<double> ref[3], cur[3];
     for (int y = 0; y < es.height; ++y) {
       const cv::Vec3b* w = warped.ptr<cv::Vec3b>(y);
       const cv::Vec3b* r = reference_bgr_exposure_.ptr<cv::Vec3b>(y);
@@ -269,11 +299,10 @@ const FrameAlignment& CameraAligner::align(const cv::Mat& bgr, const cv::Mat& pe
       for (int x = 0; x < es.width; ++x) {
         if (!ok[x]) continue;
         for (int c = 0; c < 3; ++c)
-          if (w[x][c] > 16 && w[x][c] < 240 && r[x][c] > 16 && r[x][c] < 240)
-            ratios[c].push_back(static_cast<double>(w[x][c]) / r[x][c]);
+          if (w[x][c] > 16 && w[x][c] < 240 && r[x][c] > 16 && r[x][c] < 240) ref[c].push_back(r[x][c]), cur[c].push_back(w[x][c]);
       }
     }
-    for (int c = 0; c < 3; ++c) f.gain[c] = ratios[c].size() > 100 ? median(ratios[c]) : 1.0;
+    for (int c = 0; c < 3; ++c) std::tie(f.gain[c], f.offset[c]) = fit_exposure(ref[c], cur[c]);
   }
   motion_.frames.push_back(f);
   motion_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -9,9 +9,12 @@
 // previous frame's estimate, kept if the backward track returns within 0.5 px and the point is
 // not on the frame's person; a RANSAC homography for the inliers, then by least squares on them
 // the simplest of identity, translation, similarity, affine and homography that fits about as
-// well as the best (residual variance per remaining degree of freedom within 25 %). Exposure: per channel, the median ratio frame / reference over
-// background pixels both see. A frame fails when too few points survive, the inliers are too few
+// well as the best (residual variance per remaining degree of freedom within 25 %). Exposure:
+// per channel, frame ~ gain * reference + offset over the background pixels both see (robust
+// least squares, at 320 px). A frame fails when too few points survive, the inliers are too few
 // or the residual is too large (parallax, motion blur, a pan beyond the reference).
+// Texture-poor backgrounds (a white studio: too few corners Lucas-Kanade can follow) are not
+// measurable and count as static, as does a camera whose measured frames stay within static_px.
 //
 //   CameraAligner a(reference_bgr, reference_person_mask, {});
 //   FrameAlignment f = a.align(bgr, person_mask);       // every frame, in order
@@ -46,7 +49,8 @@ struct FrameAlignment {
   double inlier_fraction = 1;
   int points = 0;                 // background points tracked
   double corner_shift_px = 0;     // largest displacement of the four image corners under to_reference
-  cv::Vec3d gain = {1, 1, 1};     // exposure per BGR channel: frame ~ gain * reference
+  cv::Vec3d gain = {1, 1, 1};     // exposure per BGR channel: frame ~ gain * reference + offset
+  cv::Vec3d offset = {0, 0, 0};
   bool ok = true;
 };
 

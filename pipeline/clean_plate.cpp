@@ -89,6 +89,7 @@ CleanPlate build_aligned_clean_plate(const std::vector<cv::Mat>& frames, const s
     const cv::Size size = frames[i].size();
     cv::Mat f, m, s;
     frames[i].convertTo(f, CV_32FC3);
+    cv::subtract(f, cv::Scalar(a.offset[0], a.offset[1], a.offset[2]), f);
     cv::multiply(f, cv::Scalar(1 / a.gain[0], 1 / a.gain[1], 1 / a.gain[2]), f);
     f.convertTo(f, CV_8UC3);
     // Shrunk by a pixel: the border rows of a warp are interpolated against black.
@@ -108,8 +109,14 @@ cv::Mat plate_in_frame(const cv::Mat& plate, const FrameAlignment& alignment) {
   // dst(x) = plate(to_reference · x): the frame's pixel x shows the reference's point.
   cv::warpPerspective(plate, out, alignment.to_reference, plate.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                       cv::BORDER_REPLICATE);
-  const cv::Vec3d& g = alignment.gain;
-  if (g != cv::Vec3d(1, 1, 1)) cv::multiply(out, cv::Scalar(g[0], g[1], g[2]), out);
+  const cv::Vec3d &g = alignment.gain, &b = alignment.offset;
+  if (g != cv::Vec3d(1, 1, 1) || b != cv::Vec3d(0, 0, 0)) {
+    cv::Mat f;
+    out.convertTo(f, CV_32FC3);
+    cv::multiply(f, cv::Scalar(g[0], g[1], g[2]), f);
+    cv::add(f, cv::Scalar(b[0], b[1], b[2]), f);
+    f.convertTo(out, CV_8UC3);
+  }
   return out;
 }
 

@@ -308,6 +308,14 @@ struct RenderJob {
   std::shared_ptr<Backdrop> backdrop;
 };
 
+// The target's camera motion for --json and run.json: how the output was composited and why.
+json camera_json(const CameraMotion& m, Backdrop::Mode mode) {
+  return {{"compositing", to_string(mode)}, {"static", m.is_static}, {"aligned", m.aligned},
+          {"measurable", m.measurable}, {"reference_frame", m.reference}, {"failed_frames", m.failed},
+          {"max_corner_shift_px", m.max_corner_shift_px}, {"median_rms_px", m.median_rms_px},
+          {"min_inlier_fraction", m.min_inlier_fraction}, {"seconds", m.seconds}, {"summary", m.summary()}};
+}
+
 // Renders, composites and encodes; writes the debug panels. Returns the output's size.
 cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional<DebugWriter>& debug) {
   const auto t0 = Clock::now();
@@ -317,6 +325,18 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   std::vector<Compositor> comps;
   for (const ProjectedMotion& m : job.motions) comps.emplace_back(job.renderer, job.backdrop, m.joints, fps_out);
   const int64_t T = comps.front().frames();
+  if (debug) {
+    json camera = camera_json(job.target.camera_motion, job.backdrop->mode());
+    camera["frames"] = json::array();
+    const auto& fit = job.target.camera_motion.frames;
+    for (int64_t t = 0; t < T; ++t) {
+      const int64_t f = job.backdrop->target_frame(t);
+      const FrameAlignment a = f < static_cast<int64_t>(fit.size()) ? fit[f] : FrameAlignment{};
+      camera["frames"].push_back({{"target_frame", f}, {"corner_shift_px", a.corner_shift_px}, {"rms_px", a.rms_px},
+                                  {"inlier_fraction", a.inlier_fraction}, {"ok", a.ok}});
+    }
+    debug->set_camera(job.target.plate, camera);
+  }
   std::optional<FrameCursor> target_frames;
   if (o.side_by_side) target_frames.emplace(job.target.video, job.at);
   io::WriterOptions w;
@@ -383,14 +403,6 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   timings.detail("composite", composite);
   timings.detail("encode", encode_s);
   return size;
-}
-
-// The target's camera motion for --json and run.json: how the output was composited and why.
-json camera_json(const CameraMotion& m, Backdrop::Mode mode) {
-  return {{"compositing", to_string(mode)}, {"static", m.is_static}, {"aligned", m.aligned},
-          {"measurable", m.measurable}, {"reference_frame", m.reference}, {"failed_frames", m.failed},
-          {"max_corner_shift_px", m.max_corner_shift_px}, {"median_rms_px", m.median_rms_px},
-          {"min_inlier_fraction", m.min_inlier_fraction}, {"seconds", m.seconds}, {"summary", m.summary()}};
 }
 
 json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int64_t at, const cv::Size& size,

@@ -45,6 +45,16 @@ DebugWriter::~DebugWriter() {
 
 void DebugWriter::set_sizes(int sw, int sh, int tw, int th) { sizes_[0] = sw, sizes_[1] = sh, sizes_[2] = tw, sizes_[3] = th; }
 
+void DebugWriter::set_camera(const cv::Mat& plate, const nlohmann::json& camera) {
+  cv::Mat img = plate;
+  if (img.rows > max_h_) {
+    const int w = static_cast<int>(std::lround(img.cols * double(max_h_) / img.rows));
+    cv::resize(img, img, {w, max_h_}, 0, 0, cv::INTER_AREA);
+  }
+  write_png(img, fs::path(part_) / "plate.png");
+  camera_ = camera;
+}
+
 void DebugWriter::add(const DebugFrame& f) {
   const cv::Mat* images[6] = {&f.source, &f.skeleton, &f.stickman, &f.crop, &f.alpha, &f.composite};
   for (int p = 0; p < 6; ++p) {
@@ -72,6 +82,7 @@ void DebugWriter::finish(const nlohmann::json& run) {
                          {"target_size", {sizes_[2], sizes_[3]}},
                          {"source_joints", source_xy_},
                          {"result_joints", result_xy_},
+                         {"camera", camera_},
                          {"run", run}};
   write_text_file("window.REENACT_DEBUG = " + data.dump() + ";\n", fs::path(part_) / "data.js");
   write_text_file(debug_viewer_html(), fs::path(part_) / "index.html");
@@ -96,7 +107,7 @@ const char* debug_viewer_html() {
   figure { margin: 0; background: #fff; padding: 4px; border: 1px solid #ccc; }
   figure img { display: block; max-width: none; }
   figcaption { font-size: 12px; color: #555; }
-  #plots { display: flex; gap: 8px; margin-top: 10px; }
+  #plots, #camera:not([hidden]) { display: flex; gap: 8px; margin-top: 10px; align-items: flex-start; }
   canvas { background: #fff; border: 1px solid #ccc; }
   pre { background: #fff; border: 1px solid #ccc; padding: 8px; max-height: 300px; overflow: auto; font-size: 12px; }
 </style>
@@ -112,6 +123,10 @@ const char* debug_viewer_html() {
 <div id="plots">
   <canvas id="plot-result" width="520" height="220"></canvas>
   <canvas id="plot-source" width="520" height="220"></canvas>
+</div>
+<div id="camera" hidden>
+  <figure><img id="plate" src="plate.png" alt="clean plate"><figcaption id="camera-caption">clean plate</figcaption></figure>
+  <canvas id="plot-camera" width="520" height="220"></canvas>
 </div>
 <pre id="run"></pre>
 <script src="data.js"></script>
@@ -168,6 +183,37 @@ const char* debug_viewer_html() {
     g.lineTo(x(frame), c.height - 6);
     g.stroke();
   }
+  // The target camera's fit per output frame: corner motion against the reference (left axis,
+  // px) and the fit's residual (right axis, px); failed frames marked red.
+  const C = D.camera;
+  if (C && C.frames) {
+    document.getElementById("camera").hidden = false;
+    document.getElementById("camera-caption").textContent = "clean plate (" + C.compositing + "): " + C.summary;
+  }
+  function plotCamera() {
+    if (!C || !C.frames) return;
+    const c = document.getElementById("plot-camera"), g = c.getContext("2d");
+    g.clearRect(0, 0, c.width, c.height);
+    const F = C.frames, n = F.length;
+    const maxShift = Math.max(1, ...F.map((f) => f.corner_shift_px)), maxRms = Math.max(0.5, ...F.map((f) => f.rms_px));
+    const x = (t) => 30 + (c.width - 40) * (n > 1 ? t / (n - 1) : 0);
+    const y = (v, m) => c.height - 10 - (c.height - 30) * Math.min(v / m, 1);
+    g.fillStyle = "#222";
+    g.fillText("camera: corner motion (0-" + maxShift.toFixed(1) + " px), fit rms (0-" + maxRms.toFixed(2) + " px)", 6, 12);
+    [["corner_shift_px", maxShift, "#36c"], ["rms_px", maxRms, "#e80"]].forEach(([k, m, col]) => {
+      g.strokeStyle = col;
+      g.beginPath();
+      F.forEach((f, t) => (t ? g.lineTo(x(t), y(f[k], m)) : g.moveTo(x(t), y(f[k], m))));
+      g.stroke();
+    });
+    g.fillStyle = "#d00";
+    F.forEach((f, t) => { if (!f.ok) g.fillRect(x(t) - 1, c.height - 8, 2, 6); });
+    g.strokeStyle = "#000";
+    g.beginPath();
+    g.moveTo(x(frame), 16);
+    g.lineTo(x(frame), c.height - 6);
+    g.stroke();
+  }
   function show(i) {
     frame = Math.min(Math.max(i, 0), Math.max(N - 1, 0));
     slider.value = String(frame);
@@ -177,6 +223,7 @@ const char* debug_viewer_html() {
     document.getElementById("dbeta").textContent = !w ? "" : "window " + w.index + (w.d_beta == null ? "" : ", d_beta " + w.d_beta.toFixed(3));
     plot("plot-result", "re-enacted", D.result_joints, D.target_size);
     plot("plot-source", "source", D.source_joints, D.source_size);
+    plotCamera();
   }
   function toggle() {
     if (timer) { clearInterval(timer); timer = null; document.getElementById("play").textContent = "play"; return; }

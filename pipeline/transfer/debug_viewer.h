@@ -4,7 +4,8 @@
 // (settings, versions, per-stage timings, behavior codes, d_β per window); and index.html, a
 // viewer that works from the file system (no server: its data is a <script> file, data.js):
 // slider, arrow keys (←/→ one frame, Home/End), play/pause (space), all panels side by side and
-// joint-trajectory plots with the current frame marked.
+// joint-trajectory plots with the current frame marked; the target's clean plate (plate.png) and
+// its camera fit per frame (hand-held targets, transfer/backdrop.h).
 //
 // The folder is written as DIR.part and renamed to DIR by finish(), so an interrupted run leaves
 // no half debug folder; an existing DIR is replaced only if it is a reenact debug folder.
@@ -43,6 +44,10 @@ class DebugWriter {
   void add(const DebugFrame& frame);
   // Image sizes of the source and target (for the trajectory plots).
   void set_sizes(int source_w, int source_h, int target_w, int target_h);
+  // The target's background: its clean plate (plate.png; a hand-held target's is in the reference
+  // frame), how frames were composited, and per output frame the camera fit of the target frame
+  // it follows ({target_frame, corner_shift_px, rms_px, inlier_fraction, ok}), plotted by the viewer.
+  void set_camera(const cv::Mat& plate, const nlohmann::json& camera);
   // Writes run.json, data.js and index.html and renames DIR.part to DIR.
   void finish(const nlohmann::json& run);
   static const char* panels[6];
@@ -54,6 +59,7 @@ class DebugWriter {
   int sizes_[4] = {1, 1, 1, 1};
   std::vector<std::string> present_;  // the panels frame 0 has (sample: no source)
   nlohmann::json source_xy_ = nlohmann::json::array(), result_xy_ = nlohmann::json::array();
+  nlohmann::json camera_;
   bool finished_ = false;
 };
 

@@ -80,13 +80,13 @@ TrackedVideo from_track_npz(const io::NpzArchive& npz, const std::string& video)
 io::NpzArchive camera_to_npz(const CameraMotion& m) {
   io::NpzArchive a;
   const int64_t T = static_cast<int64_t>(m.frames.size());
-  std::vector<double> h, rms, inl, corner, gain;
+  std::vector<double> h, rms, inl, corner, gain, offset;
   std::vector<int32_t> points;
   std::vector<uint8_t> ok;
   for (const FrameAlignment& f : m.frames) {
     for (int i = 0; i < 9; ++i) h.push_back(f.to_reference(i / 3, i % 3));
     rms.push_back(f.rms_px), inl.push_back(f.inlier_fraction), corner.push_back(f.corner_shift_px);
-    for (int c = 0; c < 3; ++c) gain.push_back(f.gain[c]);
+    for (int c = 0; c < 3; ++c) gain.push_back(f.gain[c]), offset.push_back(f.offset[c]);
     points.push_back(f.points), ok.push_back(f.ok);
   }
   a.set("to_reference", io::NpyArray::doubles(h, {T, 3, 3}));
@@ -94,6 +94,7 @@ io::NpzArchive camera_to_npz(const CameraMotion& m) {
   a.set("inlier_fraction", io::NpyArray::doubles(inl, {T}));
   a.set("corner_shift_px", io::NpyArray::doubles(corner, {T}));
   a.set("gain_bgr", io::NpyArray::doubles(gain, {T, 3}));
+  a.set("offset_bgr", io::NpyArray::doubles(offset, {T, 3}));
   a.set("points", io::NpyArray::int32s(points, {T}));
   a.set("ok", io::NpyArray::bools(ok, {T}));
   a.set("summary", io::NpyArray::doubles({double(m.reference), double(m.is_static), double(m.aligned),
@@ -106,17 +107,19 @@ CameraMotion camera_from_npz(const io::NpzArchive& a, int64_t frames) {
   CameraMotion m;
   const std::vector<double> h = a.get("to_reference").to_doubles(), rms = a.get("rms_px").to_doubles(),
                             inl = a.get("inlier_fraction").to_doubles(), corner = a.get("corner_shift_px").to_doubles(),
-                            gain = a.get("gain_bgr").to_doubles(), s = a.get("summary").to_doubles();
+                            gain = a.get("gain_bgr").to_doubles(), offset = a.get("offset_bgr").to_doubles(),
+                            s = a.get("summary").to_doubles();
   const std::vector<int64_t> points = a.get("points").to_ints(), ok = a.get("ok").to_ints();
   const size_t T = rms.size();
   if (static_cast<int64_t>(T) != frames || h.size() != 9 * T || inl.size() != T || corner.size() != T ||
-      gain.size() != 3 * T || points.size() != T || ok.size() != T || s.size() != 9)
+      gain.size() != 3 * T || offset.size() != 3 * T || points.size() != T || ok.size() != T || s.size() != 9)
     throw Error(ErrorCode::kInput, "camera motion arrays do not match the track");
   for (size_t t = 0; t < T; ++t) {
     FrameAlignment f;
     for (int i = 0; i < 9; ++i) f.to_reference(i / 3, i % 3) = h[9 * t + i];
     f.rms_px = rms[t], f.inlier_fraction = inl[t], f.corner_shift_px = corner[t];
     f.gain = {gain[3 * t], gain[3 * t + 1], gain[3 * t + 2]};
+    f.offset = {offset[3 * t], offset[3 * t + 1], offset[3 * t + 2]};
     f.points = static_cast<int>(points[t]), f.ok = ok[t] != 0;
     m.frames.push_back(f);
   }

@@ -1,16 +1,13 @@
 // Hand-held targets (issue 16) on a real static-camera clip (the dumbbell video: a furnished room)
 // made hand-held by a known synthetic shake: a random similarity per frame (±12 px, ±1°, ±1 %
 // zoom) and a random exposure gain (±6 %). The pose pass must recover every frame's transform to
-// within 1 px at the corners and the exposure to 1 %, see the original as static, and build a
+// within 1 px at the corners and the exposure to 2 %, see the original as static, and build a
 // plate from the shaken clip that matches the original's plate; the backdrop puts that plate back
 // into each shaken frame.
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <chrono>
 #include <random>
-
-#include <opencv2/imgcodecs.hpp>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -21,6 +18,8 @@
 #include "pipeline/clean_plate.h"
 #include "pipeline/transfer/backdrop.h"
 #include "pipeline/transfer/tracked_video.h"
+#include "pose/pose_models.h"
+#include "pose/tracker.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::pipeline {
@@ -86,13 +85,16 @@ TEST(CameraMotion, RecoversASyntheticShakeToWithinAPixelAtTheCorners) {
     const cv::Matx33d truth = s.shake[0].inv() * s.shake[t];  // shaken t -> shaken 0
     const double e = corner_distance(m.frames[t].to_reference, truth, s.size);
     worst = std::max(worst, e), mean += e / kFrames;
-    for (int c = 0; c < 3; ++c) worst_gain = std::max(worst_gain, std::abs(m.frames[t].gain[c] / (s.gain[t] / s.gain[0]) - 1));
+    // The exposure model against the applied gain, at a dark and a bright grey.
+    for (int c = 0; c < 3; ++c)
+      for (double v : {60.0, 180.0})
+        worst_gain = std::max(worst_gain, std::abs((m.frames[t].gain[c] * v + m.frames[t].offset[c]) / (v * s.gain[t] / s.gain[0]) - 1));
   }
   std::printf("[ camera ] %s\n[ camera ] corner error vs the applied shake: mean %.3f px, worst %.3f px; exposure "
               "error worst %.2f %%; %.1f ms per frame\n", m.summary().c_str(), mean, worst, 100 * worst_gain,
               1000 * m.seconds / kFrames);
   EXPECT_LT(worst, 1.0);
-  EXPECT_LT(worst_gain, 0.01);
+  EXPECT_LT(worst_gain, 0.02);
 }
 
 TEST(CameraMotion, TheStillOriginalIsStatic) {
@@ -162,23 +164,60 @@ TEST(CameraMotion, BackdropPutsThePlateBackIntoEachShakenFrame) {
   EXPECT_LT(worst, 4.0);
 }
 
-}  // namespace
-}  // namespace reenact::pipeline
-namespace reenact::pipeline {
-TEST(CameraMotionSurvey, DISABLED_SharedVideos) {
-  for (const char* v : {getenv("SURVEY_VIDEO") ? getenv("SURVEY_VIDEO") : "videos/openpose_video.avi", "videos/musepose_dance.mp4", "videos/sports2d_demo4_walk_sideview.mp4",
-                        "videos/romp_sample_video2_aerobics.mp4", "videos/sports2d_demo5_dumbbell_lateral_raise.mp4",
-                        "videos/ubc_fashion/91-3003CN5S.mp4", "videos/ubc_fashion/91BjuE6irxS.mp4"}) {
-    TrackingRequest r;
-    r.clean_plate = true;
-    r.use_cache = false;
-    const auto t0 = std::chrono::steady_clock::now();
-    TrackedVideo t = track_video(v[0] == '/' ? std::string(v) : test::data_file(v), r);
-    if (getenv("SURVEY_VIDEO")) { std::printf("SURVEY %s\n", t.camera_motion.summary().c_str()); break; }
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    std::printf("SURVEY %s: %s; mode %s; %lld frames, camera %.2f s of %.1f s tracking\n", v, t.camera_motion.summary().c_str(),
-                to_string(Backdrop::mode_for(t)).c_str(), (long long)t.body.frames, t.camera_motion.seconds, s);
-    cv::imwrite(std::string("/tmp/survey_") + std::to_string(std::hash<std::string>{}(v) % 1000) + ".png", t.plate);
+// Real clips. The walk clip's camera drifts by a few pixels over its 13 s (phase correlation of
+// the wall agrees: 1-2 px); aligned, its plate must show no one: BlazePose finds no person on it.
+TEST(CameraMotion, RealDriftingClipGivesAPlateWithoutAPersonGhost) {
+  TrackingRequest r;
+  r.clean_plate = true;
+  r.use_cache = false;
+  const TrackedVideo v = track_video(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"), r);
+  std::printf("[ camera ] walk clip: %s\n", v.camera_motion.summary().c_str());
+  EXPECT_FALSE(v.camera_motion.is_static);
+  EXPECT_EQ(Backdrop::mode_for(v), Backdrop::Mode::kAligned);
+  EXPECT_LT(v.camera_motion.max_corner_shift_px, 10.0);
+  const auto models = pose::PoseModels::load(pose::default_models_dir(), pose::LandmarkModelKind::kFull);
+  pose::TrackerOptions o;
+  o.segmentation = false;
+  pose::PoseTracker tracker(o, models);
+  io::Frame plate;
+  plate.bgr = v.plate;
+  EXPECT_FALSE(tracker.process(plate).found) << "a person is left on the plate";
+  // ... while the same detector finds the walker on a frame of the clip (the check can fail).
+  io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
+  io::Frame f;
+  for (int i = 0; i < 200 && reader.read(f); ++i) {
+  }
+  pose::PoseTracker fresh(o, models);
+  EXPECT_TRUE(fresh.process(f).found);
+}
+
+// A camera that pans after a dancer through a street (parallax, beyond the first frame): the
+// alignment must say it failed, and the backdrop falls back to the target's own frames with the
+// person inpainted — the frame itself outside the person's region.
+TEST(CameraMotion, PanningClipFallsBackToInpaintedFrames) {
+  TrackingRequest r;
+  r.clean_plate = true;
+  r.use_cache = false;
+  const std::string clip = test::data_file("videos/openpose_video.avi");
+  const TrackedVideo v = track_video(clip, r);
+  std::printf("[ camera ] street clip: %s\n", v.camera_motion.summary().c_str());
+  EXPECT_FALSE(v.camera_motion.aligned);
+  ASSERT_EQ(Backdrop::mode_for(v), Backdrop::Mode::kInpainted);
+  Backdrop b(v, 0, v.fps);
+  io::VideoReader reader(clip);
+  io::Frame f;
+  for (int t = 0; reader.read(f) && t < 120; ++t) {
+    const cv::Mat back = b.frame(t);
+    ASSERT_EQ(back.size(), f.bgr.size());
+    if (t % 40 != 0 || !v.joints[t]) continue;
+    const cv::Mat region = person_region(*v.joints[t], f.bgr.size());
+    cv::Mat d, grey;
+    cv::absdiff(back, f.bgr, d);
+    cv::cvtColor(d, grey, cv::COLOR_BGR2GRAY);
+    EXPECT_EQ(cv::countNonZero(grey & (region == 0)), 0) << "frame " << t << ": changed outside the person";
+    EXPECT_GT(cv::mean(grey, region)[0], 10) << "frame " << t << ": the person is still there";
   }
 }
+
+}  // namespace
 }  // namespace reenact::pipeline

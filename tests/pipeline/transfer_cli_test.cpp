@@ -20,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "appearance/person_crop.h"
+#include "io/npz.h"
 #include "io/video_reader.h"
 #include "tests/support/test_support.h"
 
@@ -161,6 +162,83 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
   EXPECT_LT(again["seconds"]["source_pose"].get<double>() + again["seconds"]["target_pose"].get<double>(), 1.0);
   EXPECT_EQ(again["frames"], 60);
+}
+
+// A hand-held target (issue 16): the dumbbell clip shaken by ffmpeg (a turn of up to 0.7°, shifts
+// of up to 10 px at 240p, exposure ±4 %). The output keeps the target's camera: away from both
+// people, each output frame is the target frame it follows, not the plate of frame 0.
+TEST(TransferCli, HandHeldTargetKeepsItsCameraInTheOutput) {
+  Clips c;
+  const std::string target = c.dir.file("handheld.mp4"), out = c.dir.file("hh.mp4"), dbg = c.dir.file("hh_dbg");
+  test::ffmpeg("-i " + shell_quote(test::data_file("videos/sports2d_demo5_dumbbell_lateral_raise.mp4")) +
+               " -t 2.6 -vf \"rotate='0.012*sin(n*0.9)':c=none,crop=w=iw*0.9:h=ih*0.9:x='(iw-ow)/2+14*sin(n*0.7)+"
+               "6*sin(n*2.3)':y='(ih-oh)/2+10*sin(n*0.5+1)+5*sin(n*1.9)',scale=-2:240,eq=brightness='0.04*sin(n*0.3)':"
+               "eval=frame\" -c:v libx264 -crf 16 " + shell_quote(target));
+  const json j = parse(c.run("transfer " + shell_quote(c.source) + " " + shell_quote(target) + " --appearance-model " +
+                             shell_quote(shipped_model()) + " --json -o " + shell_quote(out) + " --debug " + shell_quote(dbg)));
+  ASSERT_FALSE(j.empty());
+  const json& cam = j["target"]["camera"];
+  EXPECT_EQ(cam["compositing"], "aligned") << cam.dump();
+  EXPECT_FALSE(cam["static"].get<bool>());
+  EXPECT_EQ(cam["failed_frames"], 0);
+  EXPECT_GT(cam["max_corner_shift_px"].get<double>(), 3.0);
+  const json data = debug_data(dbg);
+  ASSERT_EQ(data["camera"]["frames"].size(), data["frames"].get<size_t>());
+  EXPECT_TRUE(fs::exists(fs::path(dbg) / "plate.png"));
+  // The target person's joints per frame, from the cached track.
+  std::string track, plate_path;
+  for (const auto& e : fs::directory_iterator(fs::path(c.cache) / "reenact" / "tracks")) {
+    const std::string p = e.path().string();
+    if (p.find(".plate.png") != std::string::npos) plate_path = p;
+  }
+  ASSERT_FALSE(plate_path.empty());
+  for (const auto& e : fs::directory_iterator(fs::path(c.cache) / "reenact" / "tracks")) {
+    const std::string p = e.path().string();
+    if (p.size() > 4 && p.substr(p.size() - 4) == ".npz" && p.find(".camera.") == std::string::npos &&
+        p.find(plate_path.substr(0, plate_path.size() - 10)) == 0)
+      track = p;
+  }
+  ASSERT_FALSE(track.empty());
+  const std::vector<float> xy = io::NpzArchive::read(track).get("h36m_image").to_floats();
+  const cv::Mat plate = cv::imread(plate_path);
+  io::VideoReader reader(target);
+  std::vector<cv::Mat> frames;
+  for (io::Frame f; reader.read(f);) frames.push_back(f.bgr.clone());
+  double aligned = 0, unaligned = 0;
+  int n = 0;
+  for (int t : {10, 25, 40, 55}) {
+    const int64_t tf = data["camera"]["frames"][t]["target_frame"];
+    char name[64];
+    std::snprintf(name, sizeof name, "%05d_composite.png", t);
+    const cv::Mat composite = cv::imread((fs::path(dbg) / "frames" / name).string());
+    ASSERT_EQ(composite.size(), plate.size());
+    cv::Mat keep(plate.size(), CV_8U, cv::Scalar(0));
+    keep(cv::Rect(16, 16, plate.cols - 32, plate.rows - 32)).setTo(255);  // the edges: interpolation, unseen
+    appearance::CropBox box = appearance::crop_box_for(joints_of(data["result_joints"][t]), {});
+    box.side_px *= 1.25;
+    cv::rectangle(keep, cv::Point(int(box.cx - box.side_px / 2), int(box.cy - box.side_px / 2)),
+                  cv::Point(int(box.cx + box.side_px / 2), int(box.cy + box.side_px / 2)), cv::Scalar(0), cv::FILLED);
+    float x0 = 1e9, y0 = 1e9, x1 = -1e9, y1 = -1e9;  // the target person, with a margin
+    for (int k = 0; k < 17; ++k) {
+      const float x = xy[(tf * 17 + k) * 2], y = xy[(tf * 17 + k) * 2 + 1];
+      x0 = std::min(x0, x), x1 = std::max(x1, x), y0 = std::min(y0, y), y1 = std::max(y1, y);
+    }
+    const float m = 0.3f * (y1 - y0);
+    cv::rectangle(keep, cv::Point(int(x0 - m), int(y0 - m)), cv::Point(int(x1 + m), int(y1 + m)), cv::Scalar(0), cv::FILLED);
+    cv::Mat d;
+    cv::absdiff(composite, frames[tf], d);
+    aligned += cv::mean(d, keep)[0] + cv::mean(d, keep)[1] + cv::mean(d, keep)[2];
+    cv::absdiff(plate, frames[tf], d);
+    unaligned += cv::mean(d, keep)[0] + cv::mean(d, keep)[1] + cv::mean(d, keep)[2];
+    n += 3;
+  }
+  aligned /= n, unaligned /= n;
+  std::printf("[ transfer ] hand-held target: output vs the target frame away from the people: %.2f grey levels "
+              "(the plate of frame 0 would be %.2f)\n", aligned, unaligned);
+  // (A static target's output is the plate to within the encoder's noise, < 3; here the plate is
+  // resampled twice, into the reference and back, at 240p.)
+  EXPECT_LT(aligned, 5.0);
+  EXPECT_LT(aligned, 0.3 * unaligned);
 }
 
 TEST(TransferCli, SampleRendersAGridOfNewBehaviours) {
