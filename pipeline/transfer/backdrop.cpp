@@ -76,15 +76,11 @@ cv::Mat Backdrop::frame(int64_t t) {
   if (mode_ == Mode::kAligned) return plate_in_frame(target_.plate, nearest_good(target_.camera_motion, f));
   if (auto it = recent_.find(f); it != recent_.end()) return it->second.clone();
   cv::Mat image = cursor_->at(f).clone();
-  // The tracked person's region on this frame (else the nearest tracked frame's), inpainted at a
-  // quarter of the size (Telea's cost grows with the region) and pasted back into the region only.
-  std::optional<BodyKeypoints> joints;
-  for (int64_t d = 0; d < static_cast<int64_t>(target_.joints.size()) && !joints; ++d) {
-    if (f - d >= 0 && target_.joints[f - d]) joints = target_.joints[f - d];
-    else if (f + d < static_cast<int64_t>(target_.joints.size()) && target_.joints[f + d]) joints = target_.joints[f + d];
-  }
-  if (joints) {
-    const cv::Mat region = person_region(*joints, image.size());
+  // The tracked person's region on this frame and its neighbours (the joints jitter and lag on fast
+  // motion; else the nearest tracked frame's), inpainted at 480 px (Telea's cost grows with the
+  // region) and pasted back into the region only.
+  const cv::Mat region = inpainted_region(f);
+  if (cv::countNonZero(region) > 0) {
     cv::Mat small, small_mask, filled, up;
     const double s = std::min(1.0, 480.0 / std::max(image.cols, image.rows));
     cv::resize(image, small, {}, s, s, cv::INTER_AREA);
@@ -98,16 +94,35 @@ cv::Mat Backdrop::frame(int64_t t) {
   return image.clone();
 }
 
+cv::Mat Backdrop::inpainted_region(int64_t f) const {
+  const cv::Size size(target_.width, target_.height);
+  cv::Mat region(size, CV_8U, cv::Scalar(0));
+  const int64_t n = static_cast<int64_t>(target_.joints.size());
+  for (int64_t g = std::max<int64_t>(0, f - 3); g <= std::min(n - 1, f + 3); ++g)
+    if (target_.joints[g]) region |= person_region(*target_.joints[g], size);
+  for (int64_t d = 4; d < n && cv::countNonZero(region) == 0; ++d) {
+    if (f - d >= 0 && target_.joints[f - d]) region |= person_region(*target_.joints[f - d], size);
+    else if (f + d < n && target_.joints[f + d]) region |= person_region(*target_.joints[f + d], size);
+  }
+  return region;
+}
+
 cv::Mat person_region(const BodyKeypoints& k, cv::Size size) {
   cv::Mat m(size, CV_8U, cv::Scalar(0));
   const float torso = (k.px[h36m::kThorax] - k.px[h36m::kPelvis]).norm();
-  const int width = std::max(6, static_cast<int>(std::lround(torso * 0.35)));
+  const int width = std::max(6, static_cast<int>(std::lround(torso * 0.45)));
   auto pt = [&](int j) { return cv::Point(cvRound(k.px[j].x()), cvRound(k.px[j].y())); };
   for (const auto& [p, c] : Skeleton::h36m17().bones()) cv::line(m, pt(p), pt(c), cv::Scalar(255), width, cv::LINE_8);
   const std::vector<cv::Point> body = {pt(h36m::kLShoulder), pt(h36m::kRShoulder), pt(h36m::kRHip), pt(h36m::kLHip)};
   cv::fillConvexPoly(m, body, cv::Scalar(255));
   const float head = std::max(8.0f, (k.px[h36m::kHeadTop] - k.px[h36m::kNeckNose]).norm());
-  cv::circle(m, pt(h36m::kHeadTop), cvRound(head * 1.1), cv::Scalar(255), cv::FILLED);
+  cv::circle(m, pt(h36m::kHeadTop), cvRound(head * 1.2), cv::Scalar(255), cv::FILLED);
+  // Hands and feet reach beyond the wrist and ankle joints.
+  for (const auto& [a, b] : {std::pair{h36m::kLElbow, h36m::kLWrist}, std::pair{h36m::kRElbow, h36m::kRWrist},
+                             std::pair{h36m::kLKnee, h36m::kLAnkle}, std::pair{h36m::kRKnee, h36m::kRAnkle}}) {
+    const Eigen::Vector2f tip = k.px[b] + 0.35f * (k.px[b] - k.px[a]);
+    cv::line(m, pt(b), cv::Point(cvRound(tip.x()), cvRound(tip.y())), cv::Scalar(255), width, cv::LINE_8);
+  }
   cv::dilate(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, {width + 1, width + 1}));
   return m;
 }

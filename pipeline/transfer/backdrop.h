@@ -40,6 +40,9 @@ class Backdrop {
   appearance::BodyKeypoints place(int64_t t, const appearance::BodyKeypoints& at_px) const;
   // CV_8UC3, the target's size. Frames are asked for in (nearly) increasing t.
   cv::Mat frame(int64_t t);
+  // Inpainted mode: the region of target frame f that is inpainted — the person's region on it and
+  // its 3 neighbours each side (the joints jitter and lag on fast motion).
+  cv::Mat inpainted_region(int64_t target_frame) const;
 
  private:
   const TrackedVideo& target_;
@@ -52,8 +55,8 @@ class Backdrop {
 
 std::string to_string(Backdrop::Mode mode);
 
-// The person's region on a frame from its 17 joints: limbs and torso drawn thick (about a third of
-// the torso length), the head as a disk; CV_8U, 255 = person.
+// The person's region on a frame from its 17 joints: limbs and torso drawn thick (0.45 torso
+// lengths), reaching beyond wrists and ankles, the head as a disk, dilated; CV_8U, 255 = person.
 cv::Mat person_region(const appearance::BodyKeypoints& joints, cv::Size size);
 
 }  // namespace reenact::pipeline

@@ -210,7 +210,7 @@ TEST(CameraMotion, PanningClipFallsBackToInpaintedFrames) {
     const cv::Mat back = b.frame(t);
     ASSERT_EQ(back.size(), f.bgr.size());
     if (t % 40 != 0 || !v.joints[t]) continue;
-    const cv::Mat region = person_region(*v.joints[t], f.bgr.size());
+    const cv::Mat region = b.inpainted_region(t);
     cv::Mat d, grey;
     cv::absdiff(back, f.bgr, d);
     cv::cvtColor(d, grey, cv::COLOR_BGR2GRAY);
