@@ -12,6 +12,9 @@ endif()
 
 option(REENACT_BUILD_TESTS "Build the GoogleTest suites" ON)
 option(REENACT_BUILD_BENCH "Build the benchmarks in bench/" ON)
+# Fuzzing build (scripts/fuzz/run.sh, `make fuzz`): clang, everything under ASan + UBSan with
+# -fno-sanitize-recover, and the libFuzzer targets of tests/fuzz/.
+option(REENACT_FUZZ "Build the libFuzzer targets (clang only)" OFF)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
@@ -26,6 +29,14 @@ find_package(libzip REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+if(REENACT_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "REENACT_FUZZ needs clang (e.g. -DCMAKE_CXX_COMPILER=clang++-16)")
+  endif()
+  add_compile_options(-g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
+                      -fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 # Where tests find ../shared/data unless REENACT_TEST_DATA overrides it at run time.
 set(REENACT_DEFAULT_TEST_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real test data")
@@ -44,4 +55,7 @@ if(REENACT_BUILD_TESTS)
 endif()
 if(REENACT_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+if(REENACT_FUZZ)
+  add_subdirectory(tests/fuzz)
 endif()

@@ -16,6 +16,11 @@ YAML::Node ConfigReader::child(const std::string& key) {
 void ConfigReader::reject_unknown() const {
   if (!node_) return;
   for (const auto& item : node_) {
+    // A YAML complex key ("? [a, b]: ...") is no name (as<string> would throw yaml-cpp's own
+    // exception past every caller; found by fuzzing).
+    if (!item.first.IsScalar())
+      throw Error(ErrorCode::kConfig, where_ + ": line " + std::to_string(item.first.Mark().line + 1) +
+                                          ": a key must be a plain name, not a list or mapping");
     const std::string key = item.first.as<std::string>();
     if (!seen_.count(key)) {
       std::string known;

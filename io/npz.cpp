@@ -4,6 +4,8 @@
 
 #include <charconv>
 #include <cstring>
+#include <limits>
+#include <type_traits>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -54,6 +56,17 @@ NpyArray make(DType dtype, const std::vector<T>& values, std::vector<int64_t> sh
   return a;
 }
 
+// A float element as Out: an integer Out takes only finite values in its range (a NaN or 1e300
+// cast to int64 is undefined behaviour; found by fuzzing).
+template <typename Out, typename In>
+Out from_float(In v) {
+  if constexpr (std::is_integral_v<Out>) {
+    if (!(v >= static_cast<In>(std::numeric_limits<Out>::min()) && v < -static_cast<In>(std::numeric_limits<Out>::min())))
+      throw Error(ErrorCode::kInput, "npy: value " + std::to_string(v) + " where an integer is expected");
+  }
+  return static_cast<Out>(v);
+}
+
 template <typename Out>
 std::vector<Out> convert(const NpyArray& a) {
   const int64_t n = a.size();
@@ -61,8 +74,8 @@ std::vector<Out> convert(const NpyArray& a) {
   const uint8_t* p = a.data.data();
   for (int64_t i = 0; i < n; ++i) {
     switch (a.dtype) {
-      case DType::kFloat32: { float v; std::memcpy(&v, p + 4 * i, 4); out[i] = static_cast<Out>(v); break; }
-      case DType::kFloat64: { double v; std::memcpy(&v, p + 8 * i, 8); out[i] = static_cast<Out>(v); break; }
+      case DType::kFloat32: { float v; std::memcpy(&v, p + 4 * i, 4); out[i] = from_float<Out>(v); break; }
+      case DType::kFloat64: { double v; std::memcpy(&v, p + 8 * i, 8); out[i] = from_float<Out>(v); break; }
       case DType::kInt32: { int32_t v; std::memcpy(&v, p + 4 * i, 4); out[i] = static_cast<Out>(v); break; }
       case DType::kInt64: { int64_t v; std::memcpy(&v, p + 8 * i, 8); out[i] = static_cast<Out>(v); break; }
       case DType::kUInt8: case DType::kBool: out[i] = static_cast<Out>(p[i]); break;
@@ -264,13 +277,25 @@ NpzArchive NpzArchive::read(const std::string& path) {
     if (zip_stat_index(zip.get(), i, 0, &st) != 0) throw Error(ErrorCode::kInput, "'" + path + "': corrupt zip entry");
     std::string name = st.name;
     if (name.size() < 4 || name.compare(name.size() - 4, 4, ".npy") != 0) continue;
-    std::vector<uint8_t> bytes(st.size);
     zip_file_t* file = zip_fopen_index(zip.get(), i, 0);
     if (!file) throw Error(ErrorCode::kInput, "'" + path + "': cannot read entry '" + name + "'");
-    const zip_int64_t got = zip_fread(file, bytes.data(), st.size);
+    // Read in chunks rather than allocating the size the entry declares: a corrupt header may
+    // declare gigabytes (found by fuzzing); memory then follows the data actually there.
+    std::vector<uint8_t> bytes;
+    constexpr zip_uint64_t kChunk = 1 << 20;
+    while (bytes.size() < st.size) {
+      const size_t at = bytes.size();
+      bytes.resize(at + static_cast<size_t>(std::min<zip_uint64_t>(kChunk, st.size - at)));
+      const zip_int64_t got = zip_fread(file, bytes.data() + at, bytes.size() - at);
+      if (got <= 0) {
+        bytes.resize(at);
+        break;
+      }
+      bytes.resize(at + static_cast<size_t>(got));
+    }
     zip_fclose(file);
-    if (got != static_cast<zip_int64_t>(st.size))
-      throw Error(ErrorCode::kInput, "'" + path + "': entry '" + name + "' is truncated");
+    if (bytes.size() != st.size)
+      throw Error(ErrorCode::kInput, "'" + path + "': entry '" + name + "' is truncated or corrupt");
     name.resize(name.size() - 4);
     archive.arrays_[name] = parse_npy(bytes, path + ":" + name);
   }

@@ -1,0 +1,86 @@
+#!/usr/bin/env bash
+# Fuzzes every parser target of tests/fuzz/ with libFuzzer (clang-16, ASan + UBSan) for
+# FUZZ_SECONDS each (default 60), in build-fuzz/. Seed corpora are made at run time from
+# ../shared/data (never copied into the repo) and the repo's own configs; each target has a
+# dictionary in tests/fuzz/dict/. Corpora persist in build-fuzz/corpus/ across runs (fuzzing time
+# adds up); crashes land in build-fuzz/findings/<target>/ and the script exits 1 when there is one
+# (add it to tests/fuzz/regressions/<target>/ with its fix: tests/io/fuzz_regression_test.cpp
+# replays them in the normal build).
+#   scripts/fuzz/run.sh                    FUZZ_SECONDS=600 scripts/fuzz/run.sh bvh npz
+set -uo pipefail
+root=$(cd "$(dirname "$0")/../.." && pwd)
+build=${REENACT_FUZZ_BUILD:-$root/build-fuzz}
+data=${REENACT_TEST_DATA:-$root/../shared/data}
+seconds=${FUZZ_SECONDS:-60}
+all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml)
+targets=("$@")
+[ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
+if ! command -v clang++-16 > /dev/null; then
+  echo "fuzz: clang-16 is missing; install it with: sudo apt-get install clang-16 libclang-rt-16-dev" >&2
+  exit 2
+fi
+if [ ! -f "$build/build.ninja" ]; then
+  cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER=clang++-16 \
+    -DREENACT_FUZZ=ON -DREENACT_BUILD_TESTS=OFF -DREENACT_BUILD_BENCH=OFF > "$build.cmake.log" 2>&1 ||
+    { cat "$build.cmake.log" >&2; exit 2; }
+fi
+ninja -C "$build" $(printf 'fuzz_%s ' "${targets[@]}") > "$build/ninja.log" 2>&1 || { tail -30 "$build/ninja.log" >&2; exit 2; }
+sep=$'\n#--reenact-fuzz-next-file--#\n'
+seed() {  # seed TARGET NAME CONTENT-FILES...: one seed (two files joined with the separator), first 64 kB of each
+  local dir=$build/corpus/$1 name=$2; shift 2
+  mkdir -p "$dir"
+  [ -f "$dir/seed_$name" ] && return 0
+  { head -c 65536 "$1"; if [ $# -gt 1 ]; then printf '%s' "$sep"; head -c 65536 "$2"; fi; } > "$dir/seed_$name"
+}
+for f in "$data"/cmu_mocap/bvh_cgspeed/*.bvh "$data"/cmu_mocap/bvh_salsa_60_61/*.bvh "$data"/bandai_namco/*/*.bvh; do
+  [ -f "$f" ] && seed bvh "$(basename "$f")" "$f"
+done 2> /dev/null
+for asf in "$data"/cmu_mocap/asf_amc/*/*.asf; do
+  for amc in "$(dirname "$asf")"/*.amc; do [ -f "$amc" ] && seed asf_amc "$(basename "$amc")" "$asf" "$amc"; done
+done
+for m in "$data"/deepmimic_motions/humanoid3d_*.txt; do
+  seed deepmimic "$(basename "$m")" "$m" "$data/deepmimic_motions/characters/humanoid3d.txt"
+done
+for f in "$root"/configs/motion/*.yaml; do seed dataset_yaml "$(basename "$f")" "$f"; done
+# npz / npy / pickle seeds: small archives written by reenact itself, and the shipped models' npz.
+mkdir -p "$build/corpus/npz" "$build/corpus/npy" "$build/corpus/pickle"
+for f in "$data"/cmu_mocap/expmap_8actions/*.npz "$root"/demo/*.npz; do
+  [ -f "$f" ] && [ "$(stat -c %s "$f")" -lt 2000000 ] && cp -n "$f" "$build/corpus/npz/seed_$(basename "$f")"
+done 2> /dev/null
+/usr/bin/python3 - "$build/corpus" << 'PY'
+import io, os, pickle, sys, zipfile
+import numpy as np
+out = sys.argv[1]
+arrays = {"f4": np.arange(12, dtype="<f4").reshape(3, 4), "f8": np.linspace(0, 1, 5), "i8": np.arange(6, dtype="<i8"),
+          "b1": np.array([True, False]), "u": np.array(["ab", "cde"]), "s": np.float64(2.5)}
+for k, a in arrays.items():
+    b = io.BytesIO(); np.save(b, a)
+    open(os.path.join(out, "npy", "seed_" + k), "wb").write(b.getvalue())
+b = io.BytesIO(); np.savez(b, positions=np.zeros((2, 17, 3), "<f4"), fps=np.float64(25)); open(os.path.join(out, "npz", "seed_small.npz"), "wb").write(b.getvalue())
+tree = {"S1": {"Walking": np.zeros((3, 32, 3), "<f4"), "Eating 2": np.ones((2, 32, 3))}, "S5": {}}
+for proto in (2, 4):
+    open(os.path.join(out, "pickle", "seed_p%d" % proto), "wb").write(pickle.dumps(tree, protocol=proto))
+PY
+status=0
+mkdir -p "$build/findings"
+printf '| target | seconds | runs | corpus | findings |\n|---|---|---|---|---|\n' > "$build/fuzz_summary.md"
+for t in "${targets[@]}"; do
+  mkdir -p "$build/corpus/$t" "$build/findings/$t"
+  dict=$root/tests/fuzz/dict/$t.dict
+  args=(-max_total_time="$seconds" -max_len=131072 -timeout=20 -rss_limit_mb=2048 -print_final_stats=1
+        -artifact_prefix="$build/findings/$t/")
+  [ -f "$dict" ] && args+=(-dict="$dict")
+  echo "fuzz: $t for $seconds s"
+  (cd "$build" && "./tests/fuzz/fuzz_$t" "${args[@]}" "$build/corpus/$t" > "$build/findings/$t.log" 2>&1)
+  rc=$?
+  runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$build/findings/$t.log" | grep -o '[0-9]*$')
+  n=$(ls "$build/findings/$t" | wc -l)
+  printf '| %s | %s | %s | %s | %s |\n' "$t" "$seconds" "${runs:-?}" "$(ls "$build/corpus/$t" | wc -l)" "$n" >> "$build/fuzz_summary.md"
+  if [ $rc -ne 0 ] || [ "$n" -gt 0 ]; then
+    status=1
+    echo "fuzz: $t found something (exit $rc): $build/findings/$t/ ; log $build/findings/$t.log" >&2
+    grep -m3 -E 'ERROR|SUMMARY|terminate|what\(\)' "$build/findings/$t.log" >&2
+  fi
+done
+cat "$build/fuzz_summary.md"
+exit $status
