@@ -12,7 +12,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${REENACT_FUZZ_BUILD:-$root/build-fuzz}
 data=${REENACT_TEST_DATA:-$root/../shared/data}
 seconds=${FUZZ_SECONDS:-60}
-all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml)
+all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml config_yaml tfjs_model)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 if ! command -v clang++-16 > /dev/null; then
@@ -42,6 +42,28 @@ for m in "$data"/deepmimic_motions/humanoid3d_*.txt; do
   seed deepmimic "$(basename "$m")" "$m" "$data/deepmimic_motions/characters/humanoid3d.txt"
 done
 for f in "$root"/configs/motion/*.yaml; do seed dataset_yaml "$(basename "$f")" "$f"; done
+# Stage configs: the first byte picks the reader (0 pose, 1 behavior, 2 appearance).
+mkdir -p "$build/corpus/config_yaml"
+k=0
+for stage in pose behavior appearance; do
+  for f in "$root"/configs/$stage/*.yaml; do
+    [ -f "$f" ] && { printf "\\x0$k"; cat "$f"; } > "$build/corpus/config_yaml/seed_${stage}_$(basename "$f")"
+  done
+  k=$((k + 1))
+done
+# TF.js models: the pinned package's small graphs, their manifest pointed at "weights.bin".
+mkdir -p "$build/corpus/tfjs_model"
+for m in antispoof liveness emotion; do
+  j=$root/models/human-models/models/$m.json
+  [ -f "$j" ] || continue
+  /usr/bin/python3 - "$j" "${j%.json}.bin" "$build/corpus/tfjs_model/seed_$m" "$sep" << 'PY'
+import json, sys
+j = json.load(open(sys.argv[1]))
+for g in j["weightsManifest"]:
+    g["paths"] = ["weights.bin"]
+open(sys.argv[3], "wb").write(json.dumps(j).encode() + sys.argv[4].encode() + open(sys.argv[2], "rb").read())
+PY
+done
 # npz / npy / pickle seeds: small archives written by reenact itself, and the shipped models' npz.
 mkdir -p "$build/corpus/npz" "$build/corpus/npy" "$build/corpus/pickle"
 for f in "$data"/cmu_mocap/expmap_8actions/*.npz "$root"/demo/*.npz; do
@@ -67,7 +89,9 @@ printf '| target | seconds | runs | corpus | findings |\n|---|---|---|---|---|\n
 for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   dict=$root/tests/fuzz/dict/$t.dict
-  args=(-max_total_time="$seconds" -max_len=131072 -timeout=20 -rss_limit_mb=2048 -print_final_stats=1
+  max_len=131072
+  [ "$t" = tfjs_model ] && max_len=4000000  # a whole small graph with its weights
+  args=(-max_total_time="$seconds" -max_len=$max_len -timeout=20 -rss_limit_mb=2048 -print_final_stats=1
         -artifact_prefix="$build/findings/$t/")
   [ -f "$dict" ] && args+=(-dict="$dict")
   echo "fuzz: $t for $seconds s"

@@ -4,6 +4,7 @@
 // undefined behaviour is a finding.
 #pragma once
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cstddef>
@@ -24,6 +25,21 @@ inline std::string as_file(const uint8_t* data, size_t size, const std::string& 
     return std::string(probe ? "/dev/shm" : "/tmp");
   }();
   const std::string path = dir + "/reenact_fuzz_" + std::to_string(getpid()) + "_" + name;
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) __builtin_trap();
+  if (size) std::fwrite(data, 1, size, f);
+  std::fclose(f);
+  return path;
+}
+
+// A file under its own name in a folder of this process (for inputs whose files name each other,
+// as a TF.js model JSON names its weights file).
+inline std::string as_named_file(const uint8_t* data, size_t size, const std::string& name) {
+  const std::string probe = as_file(nullptr, 0, ".probe");
+  std::remove(probe.c_str());
+  const std::string dir = probe.substr(0, probe.rfind('/')) + "/reenact_fuzz_" + std::to_string(getpid()) + "_dir";
+  ::mkdir(dir.c_str(), 0700);
+  const std::string path = dir + "/" + name;
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) __builtin_trap();
   if (size) std::fwrite(data, 1, size, f);
@@ -59,6 +75,8 @@ void run_npy(const uint8_t*, size_t);
 void run_npz(const uint8_t*, size_t);
 void run_pickle(const uint8_t*, size_t);
 void run_dataset_yaml(const uint8_t*, size_t);
+void run_tfjs_model(const uint8_t*, size_t);
+void run_config_yaml(const uint8_t*, size_t);
 
 }  // namespace reenact::fuzz
 

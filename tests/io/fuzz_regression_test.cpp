@@ -21,7 +21,8 @@ namespace fs = std::filesystem;
 const std::map<std::string, std::function<void(const uint8_t*, size_t)>>& targets() {
   static const std::map<std::string, std::function<void(const uint8_t*, size_t)>> t = {
       {"bvh", run_bvh},   {"asf_amc", run_asf_amc}, {"deepmimic", run_deepmimic},       {"npy", run_npy},
-      {"npz", run_npz},   {"pickle", run_pickle},   {"dataset_yaml", run_dataset_yaml}};
+      {"npz", run_npz},   {"pickle", run_pickle},   {"dataset_yaml", run_dataset_yaml},
+      {"config_yaml", run_config_yaml}, {"tfjs_model", run_tfjs_model}};
   return t;
 }
 
