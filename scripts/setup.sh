@@ -5,6 +5,7 @@
 #   scripts/setup.sh            install what is missing, then configure and build
 #   scripts/setup.sh --deps     install only (packages + models), no build
 #   scripts/setup.sh --blender  also Blender (optional: the BVH export test imports into it; ~90 MB)
+#   scripts/setup.sh --fuzz     also clang-16 and its libFuzzer runtime (for make fuzz)
 #
 # Runs as root, or with sudo when not root. Safe to run again: each step checks first.
 set -euo pipefail
@@ -12,12 +13,13 @@ set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 build_dir=${REENACT_BUILD_DIR:-$root/build}
 models_dir=${REENACT_MODELS_DIR:-$root/models}
-only_deps=0 with_blender=0
+only_deps=0 with_blender=0 with_fuzz=0
 for arg in "$@"; do
   case $arg in
     --deps) only_deps=1 ;;
     --blender) with_blender=1 ;;
-    *) echo "usage: scripts/setup.sh [--deps] [--blender]" >&2; exit 2 ;;
+    --fuzz) with_fuzz=1 ;;
+    *) echo "usage: scripts/setup.sh [--deps] [--blender] [--fuzz]" >&2; exit 2 ;;
   esac
 done
 
@@ -39,6 +41,7 @@ packages=(
   slurm-wlm munge
 )
 [ $with_blender = 1 ] && packages+=(blender)
+[ $with_fuzz = 1 ] && packages+=(clang-16 libclang-rt-16-dev)
 # Node.js ships npm itself on some machines (NodeSource), where Debian's npm conflicts with it.
 command -v npm >/dev/null || packages+=(nodejs npm)
 missing=()

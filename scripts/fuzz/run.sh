@@ -16,7 +16,7 @@ all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml config_yaml tfjs_model)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 if ! command -v clang++-16 > /dev/null; then
-  echo "fuzz: clang-16 is missing; install it with: sudo apt-get install clang-16 libclang-rt-16-dev" >&2
+  echo "fuzz: clang-16 is missing; install it with: scripts/setup.sh --deps --fuzz" >&2
   exit 2
 fi
 if [ ! -f "$build/build.ninja" ]; then
