@@ -31,12 +31,13 @@ std::string base64_decode(const std::string& text) {
     return t;
   }();
   std::string out;
-  int bits = 0, buffer = 0;
+  int bits = 0;
+  uint32_t buffer = 0;  // only the bits not yet output are kept (a growing int overflowed: found by fuzzing)
   for (char c : text) {
     if (c == '=') break;
     const int v = table[static_cast<unsigned char>(c)];
     if (v < 0) throw std::invalid_argument("invalid base64 character");
-    buffer = (buffer << 6) | v;
+    buffer = ((buffer << 6) | static_cast<uint32_t>(v)) & 0x3FFFu;
     bits += 6;
     if (bits >= 8) {
       bits -= 8;

@@ -15,6 +15,7 @@
 
 #include "io/error.h"
 #include "io/npz.h"
+#include "pose/detail/graph_attr.h"
 #include "pose/graph_model.h"
 #include "tests/support/test_support.h"
 
@@ -343,3 +344,20 @@ TEST(GraphModelOps, NodesOutOfOrderAreSorted) {
 
 }  // namespace
 }  // namespace reenact::pose
+
+// base64 of long attribute strings (a fuzzing finding: the decoder's bit buffer grew without bound,
+// a signed overflow after 6 characters, undefined behaviour — the seeds' own models triggered it).
+TEST(GraphModel, Base64DecodesLongStringsExactly) {
+  std::string bytes;
+  for (int i = 0; i < 3000; ++i) bytes.push_back(static_cast<char>((i * 37 + 11) & 0xFF));
+  const char* a = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+  std::string text;  // encoded here independently
+  for (size_t i = 0; i < bytes.size(); i += 3) {
+    const uint32_t n = (uint8_t(bytes[i]) << 16) | (i + 1 < bytes.size() ? uint8_t(bytes[i + 1]) << 8 : 0) |
+                       (i + 2 < bytes.size() ? uint8_t(bytes[i + 2]) : 0);
+    text += a[(n >> 18) & 63], text += a[(n >> 12) & 63];
+    text += i + 1 < bytes.size() ? a[(n >> 6) & 63] : '=';
+    text += i + 2 < bytes.size() ? a[n & 63] : '=';
+  }
+  EXPECT_EQ(reenact::pose::detail::base64_decode(text), bytes);
+}
