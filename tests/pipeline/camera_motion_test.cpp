@@ -73,7 +73,7 @@ Shaken& shaken() {
   return s;
 }
 
-TEST(CameraMotion, RecoversASyntheticShakeToWithinAPixelAtTheCorners) {
+TEST(CameraMotion, RecoversASyntheticShakeToWithinAPixelAtTheCornersAndSeesTheOriginalAsStatic) {
   Shaken& s = shaken();
   const CameraMotion& m = s.moving.camera_motion;
   ASSERT_EQ(static_cast<int>(m.frames.size()), kFrames);
@@ -95,16 +95,14 @@ TEST(CameraMotion, RecoversASyntheticShakeToWithinAPixelAtTheCorners) {
               1000 * m.seconds / kFrames);
   EXPECT_LT(worst, 1.0);
   EXPECT_LT(worst_gain, 0.02);
+  // The same frames unshaken: a static camera.
+  const CameraMotion& still = s.still.camera_motion;
+  std::printf("[ camera ] original: %s\n", still.summary().c_str());
+  EXPECT_TRUE(still.is_static) << still.summary();
+  EXPECT_EQ(Backdrop::mode_for(s.still), Backdrop::Mode::kStatic);
 }
 
-TEST(CameraMotion, TheStillOriginalIsStatic) {
-  const CameraMotion& m = shaken().still.camera_motion;
-  std::printf("[ camera ] original: %s\n", m.summary().c_str());
-  EXPECT_TRUE(m.is_static) << m.summary();
-  EXPECT_EQ(Backdrop::mode_for(shaken().still), Backdrop::Mode::kStatic);
-}
-
-TEST(CameraMotion, ThePlateOfTheShakenClipMatchesTheOriginals) {
+TEST(CameraMotion, ThePlateOfTheShakenClipMatchesTheOriginalsAndGoesBackIntoEachFrame) {
   Shaken& s = shaken();
   // The original's plate seen by the shaken clip's reference camera (frame 0, its exposure).
   cv::Mat expected;
@@ -132,10 +130,8 @@ TEST(CameraMotion, ThePlateOfTheShakenClipMatchesTheOriginals) {
               naive);
   EXPECT_LT(aligned, 3.0);
   EXPECT_LT(aligned, 0.5 * naive);
-}
 
-TEST(CameraMotion, BackdropPutsThePlateBackIntoEachShakenFrame) {
-  Shaken& s = shaken();
+  // The backdrop puts that plate back into each shaken frame.
   ASSERT_EQ(Backdrop::mode_for(s.moving), Backdrop::Mode::kAligned);
   Backdrop b(s.moving, 0, s.moving.fps);
   io::VideoReader reader(s.shaken);
