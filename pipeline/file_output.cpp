@@ -36,4 +36,17 @@ void write_png(const cv::Mat& bgr, const fs::path& path) {
 
 void write_text_file(const std::string& text, const fs::path& path) { write_bytes(text.data(), text.size(), path); }
 
+void check_not_an_input(const std::string& out, const std::vector<std::string>& inputs) {
+  if (out.empty()) return;
+  std::error_code ec;
+  for (const std::string& in : inputs) {
+    if (in.empty()) continue;
+    const bool same = fs::exists(out, ec) ? fs::equivalent(out, in, ec)
+                                          : fs::weakly_canonical(out, ec) == fs::weakly_canonical(in, ec);
+    if (same)
+      throw Error(ErrorCode::kUsage, "-o '" + out + "' is the input '" + in + "'; writing it would destroy the input — "
+                                     "choose another output file");
+  }
+}
+
 }  // namespace reenact::pipeline

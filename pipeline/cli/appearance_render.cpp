@@ -145,6 +145,7 @@ cv::Mat over_grey(const appearance::RenderedCrop& r) {
 }
 
 int run_render(const RenderCliOptions& o, const GlobalOptions& global) {
+  check_not_an_input(o.out, {o.model, o.poses, o.appearance.substr(0, o.appearance.rfind(':') == std::string::npos ? o.appearance.size() : o.appearance.rfind(':')), o.appearance, o.camera});
   const bool to_video = fs::path(o.out).has_extension();
   const fs::path parent = fs::absolute(o.out).parent_path();
   if (!fs::is_directory(parent))

@@ -13,6 +13,7 @@
 #include "io/npz.h"
 #include "pipeline/cli/bvh_options.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/file_output.h"
 #include "pipeline/skeleton_render.h"
 
 namespace reenact::pipeline {
@@ -65,6 +66,7 @@ void check_bvh_path(const std::string& path) {
 
 int run_transfer(const BehaviorCliOptions& o) {
   check_bvh_path(o.bvh);
+  check_not_an_input(o.out, {o.source, o.target, o.model});
   behavior::BehaviorModel model = behavior::load_behavior_model(o.model);
   const PoseSequence source = load_pose_sequence(o.source);
   const FileFrame t = parse_file_frame(o.target);
@@ -80,6 +82,7 @@ int run_transfer(const BehaviorCliOptions& o) {
 
 int run_sample(const BehaviorCliOptions& o) {
   check_bvh_path(o.bvh);
+  check_not_an_input(o.out, {o.target, o.model});
   behavior::BehaviorModel model = behavior::load_behavior_model(o.model);
   const FileFrame t = parse_file_frame(o.target);
   const PoseSequence target = load_pose_sequence(t.file);

@@ -14,6 +14,7 @@
 #include "io/motion_file.h"
 #include "pipeline/cli/bvh_options.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/file_output.h"
 #include "pipeline/progress.h"
 #include "pipeline/skeleton_render.h"
 
@@ -96,6 +97,7 @@ int run_info(const MotionOptions& o) {
 }
 
 int run_convert(const MotionOptions& o) {
+  check_not_an_input(o.out, {o.file});
   const std::vector<PoseSequence> seqs = load(o);
   if (seqs.size() > 1)
     throw Error(ErrorCode::kUsage, "'" + o.file + "' holds " + std::to_string(seqs.size()) +

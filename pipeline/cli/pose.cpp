@@ -17,6 +17,7 @@
 #include "io/video_reader.h"
 #include "io/video_writer.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/file_output.h"
 #include "pipeline/pose_overlay.h"
 #include "pipeline/process_settings.h"
 #include "pipeline/progress.h"
@@ -98,6 +99,8 @@ void check_output_folder(const std::string& path) {
 
 int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   check_output_folder(o.out);
+  check_not_an_input(o.out, {o.video, o.config});
+  check_not_an_input(o.overlay, {o.video});
   io::VideoReader reader(o.video);  // inputs are checked before the models load
   const io::VideoInfo& info = reader.info();
   const pose::PoseConfig config = pose_config(o);

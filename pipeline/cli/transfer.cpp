@@ -29,6 +29,7 @@
 #include "io/video_info.h"
 #include "io/video_writer.h"
 #include "pipeline/cli/commands.h"
+#include "pipeline/file_output.h"
 #include "pipeline/interrupt.h"
 #include "pipeline/process_settings.h"
 #include "pipeline/progress.h"
@@ -499,6 +500,7 @@ int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
   install_interrupt_handler();  // this command polls for Ctrl-C at every frame
   const auto t0 = Clock::now();
   check_output(o.out);
+  check_not_an_input(o.out, {o.source, o.target, o.appearance_model, o.behavior_model});
   if (o.check_pose && o.side_by_side)
     throw Error(ErrorCode::kUsage, "--check-pose measures the plain output; leave out --side-by-side");
   if (!fs::is_regular_file(o.source)) throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
@@ -539,6 +541,7 @@ int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
   install_interrupt_handler();
   const auto t0 = Clock::now();
   check_output(o.out);
+  check_not_an_input(o.out, {o.target, o.appearance_model, o.behavior_model});
   if (o.check_pose && (o.side_by_side || o.count > 1))
     throw Error(ErrorCode::kUsage, "--check-pose measures one plain sample; use -n 1 without --side-by-side");
   if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
