@@ -48,8 +48,6 @@ struct Fixtures {
     test::ffmpeg("-f lavfi -i sine=frequency=440:duration=1 " + shell_quote(dir.file("audio.m4a")));
     test::ffmpeg("-f lavfi -i testsrc=size=320x240:rate=25:duration=1 -c:v libx264 " + shell_quote(dir.file("nobody.mp4")));
     test::ffmpeg("-f lavfi -i color=c=gray:size=2x2:rate=25:duration=0.4 -c:v libx264 " + shell_quote(dir.file("tiny.mp4")));
-    test::ffmpeg("-i " + shell_quote(aerobics) + " -t 1 -vf scale=-2:240 -c:v libx264 -metadata:s:v rotate=90 " +
-                 shell_quote(dir.file("rotated.mp4")));
     std::ofstream(dir.file("garbage.pt"), std::ios::binary) << std::string(4096, '\x5a');
     std::ofstream(dir.file("bad.bvh")) << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition\n";
     std::ofstream(dir.file("nan.bvh")) << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
