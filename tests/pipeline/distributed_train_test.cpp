@@ -53,22 +53,32 @@ Setup& setup() {
   return s;
 }
 
-test::CommandResult train(int processes, const std::string& out, const std::string& extra = "", int port = 29531) {
-  const std::string args = " -q train behavior --config " + shell_quote(setup().config) + " --data " +
-                           shell_quote(setup().data) + " -o " + shell_quote(out) + extra;
+// `reenact ARGS` as one process with 2 threads, or as N processes of 1 thread on loopback.
+test::CommandResult launch(int processes, const std::string& dir, const std::string& args, int port) {
   if (processes == 1) return test::run_command("OMP_WAIT_POLICY=passive " + bin() + " --threads 2" + args);
-  return test::run_command("cd " + shell_quote(setup().dir.path().string()) + " && MASTER_PORT=" + std::to_string(port) +
-                           " THREADS=1 " + launcher() + " " + std::to_string(processes) + " " + bin() + args);
+  return test::run_command("cd " + shell_quote(dir) + " && MASTER_PORT=" + std::to_string(port) + " THREADS=1 " +
+                           launcher() + " " + std::to_string(processes) + " " + bin() + args);
 }
 
-double max_weight_difference(const std::string& a, const std::string& b) {
-  behavior::BehaviorModel ma = behavior::load_behavior_model(a), mb = behavior::load_behavior_model(b);
-  const auto pa = ma.net->parameters(), pb = mb.net->parameters();
+test::CommandResult train(int processes, const std::string& out, const std::string& extra = "", int port = 29531) {
+  return launch(processes, setup().dir.path().string(),
+                " -q train behavior --config " + shell_quote(setup().config) + " --data " + shell_quote(setup().data) +
+                    " -o " + shell_quote(out) + extra,
+                port);
+}
+
+// Largest difference between corresponding parameters of two networks.
+double largest_difference(const std::vector<torch::Tensor>& pa, const std::vector<torch::Tensor>& pb) {
   EXPECT_EQ(pa.size(), pb.size());
   double worst = 0;
   for (size_t k = 0; k < std::min(pa.size(), pb.size()); ++k)
     worst = std::max(worst, (pa[k] - pb[k]).abs().max().item<double>());
   return worst;
+}
+
+double max_weight_difference(const std::string& a, const std::string& b) {
+  behavior::BehaviorModel ma = behavior::load_behavior_model(a), mb = behavior::load_behavior_model(b);
+  return largest_difference(ma.net->parameters(), mb.net->parameters());
 }
 
 std::vector<double> csv_column(const std::string& path, int column) {
@@ -141,22 +151,16 @@ AppearanceSetup& appearance_setup() {
 test::CommandResult train_appearance(int processes, const std::string& out, const std::string& extra = "",
                                      int port = 29551, const std::string& config = "") {
   const AppearanceSetup& a = appearance_setup();
-  const std::string args = " -q train appearance --config " + shell_quote(config.empty() ? a.config : config) +
-                           " --data " + shell_quote(a.data) + " -o " + shell_quote(out) + extra;
-  if (processes == 1) return test::run_command("OMP_WAIT_POLICY=passive " + bin() + " --threads 2" + args);
-  return test::run_command("cd " + shell_quote(a.dir.path().string()) + " && MASTER_PORT=" + std::to_string(port) +
-                           " THREADS=1 " + launcher() + " " + std::to_string(processes) + " " + bin() + args);
+  return launch(processes, a.dir.path().string(),
+                " -q train appearance --config " + shell_quote(config.empty() ? a.config : config) + " --data " +
+                    shell_quote(a.data) + " -o " + shell_quote(out) + extra,
+                port);
 }
 
 double max_appearance_weight_difference(const std::string& a, const std::string& b) {
   appearance::AppearanceModel ma = appearance::load_appearance_model(a), mb = appearance::load_appearance_model(b);
   EXPECT_EQ(ma.steps_trained, mb.steps_trained);
-  const auto pa = ma.net->parameters(), pb = mb.net->parameters();
-  EXPECT_EQ(pa.size(), pb.size());
-  double worst = 0;
-  for (size_t k = 0; k < std::min(pa.size(), pb.size()); ++k)
-    worst = std::max(worst, (pa[k] - pb[k]).abs().max().item<double>());
-  return worst;
+  return largest_difference(ma.net->parameters(), mb.net->parameters());
 }
 
 TEST(DistributedTraining, TwoProcessesWithHalfBatchesTrainTheSameAppearanceModelAsOne) {
