@@ -12,6 +12,7 @@
 #include "io/npz.h"
 #include "io/video_reader.h"
 #include "pose/h36m_from_blazepose.h"
+#include "pose/sides.h"
 #include "pose/tracker.h"
 
 namespace reenact::appearance {
@@ -50,22 +51,27 @@ std::vector<TrackedFrame> track_video(const std::string& path, const DatasetOpti
   const int64_t total = options.max_frames > 0 ? std::min(options.max_frames, reader.info().frame_count)
                                                : reader.info().frame_count;
   std::vector<TrackedFrame> out;
+  std::vector<pose::FramePose> poses;
   for (io::Frame f; (options.max_frames == 0 || reader.frames_read() < options.max_frames) && reader.read(f);) {
     pose::FramePose p = tracker.process(f);
     TrackedFrame tf;
     tf.index = f.index;
     tf.pts_s = f.pts_s;
     tf.found = p.found && !p.mask.empty();
-    if (tf.found) {
-      for (int j = 0; j < 33; ++j) {
-        tf.px[j] = p.landmarks.body[j].image_px.head<2>();
-        tf.visibility[j] = p.landmarks.body[j].visibility;
-      }
-      cv::resize(p.mask, tf.small_mask, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
-    }
+    if (tf.found) cv::resize(p.mask, tf.small_mask, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
+    p.mask.release();
+    poses.push_back(std::move(p));
     out.push_back(std::move(tf));
     if (progress.frame) progress.frame(path, static_cast<int64_t>(out.size()), total);
   }
+  // Left/right over the whole video, then the smoothing (the stickman's colours follow the sides).
+  pose::finish_track(poses, t);
+  for (size_t i = 0; i < out.size(); ++i)
+    if (out[i].found)
+      for (int j = 0; j < 33; ++j) {
+        out[i].px[j] = poses[i].landmarks.body[j].image_px.head<2>();
+        out[i].visibility[j] = poses[i].landmarks.body[j].visibility;
+      }
   return out;
 }
 

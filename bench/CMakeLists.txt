@@ -19,3 +19,6 @@ target_compile_definitions(behavior_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_SO
 add_executable(appearance_bench appearance_bench.cpp)
 target_link_libraries(appearance_bench PRIVATE reenact_appearance nlohmann_json::nlohmann_json ${CMAKE_DL_LIBS})
 target_compile_definitions(appearance_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(side_bench side_bench.cpp)
+target_link_libraries(side_bench PRIVATE reenact_pose)

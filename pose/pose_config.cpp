@@ -16,6 +16,8 @@ PoseConfig read_pose_config(const std::string& path) {
     in.read("segmentation", c.tracker.segmentation);
     in.read("tile_px", c.tracker.tile_px);
     in.read("keep_sides", c.tracker.keep_sides);
+    in.read("side_override_cost", c.tracker.side_override_cost);
+    in.read("side_jump_margin", c.tracker.side_jump_margin);
     in.reject_unknown();
   }
   if (const YAML::Node s = top.child("smoothing")) {

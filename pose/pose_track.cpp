@@ -12,8 +12,9 @@ int64_t PoseTrack::found() const {
 }
 
 PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, double fps, const std::string& source,
-                         const LiftOptions& options) {
+                         const PoseConfig& config) {
   PoseTrack track;
+  track.sides = finish_track(frames, config.tracker);
   std::vector<LiftInput> inputs(frames.size());
   std::vector<LiftInput> found;
   for (size_t t = 0; t < frames.size(); ++t) {
@@ -33,7 +34,7 @@ PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, d
   if (found.empty())
     throw Error(ErrorCode::kNoPerson, "no person found in '" + source + "' (" + std::to_string(frames.size()) +
                                           " frames); is a whole person visible? For small people try --tiles 256");
-  track.camera = estimate_camera(found, width, height, options);
+  track.camera = estimate_camera(found, width, height, config.lifting);
   track.body = PoseSequence(Skeleton::h36m17(), fps, static_cast<int64_t>(frames.size()));
   track.body.valid.assign(frames.size(), 0);
   track.body.source = source;
@@ -58,9 +59,11 @@ io::NpzArchive track_to_npz(const PoseTrack& track) {
   std::vector<float> image(T * 33 * 5, 0.0f), world(T * 33 * 3, 0.0f), lifted(T * 33 * 3, 0.0f), h2d(T * 17 * 2, 0.0f);
   std::vector<float> roi(T * 4, 0.0f), scores(T * 2, 0.0f);
   std::vector<double> pts(T, 0.0);
+  std::vector<int32_t> swapped(T, 0);
   for (int64_t t = 0; t < T; ++t) {
     const FramePose& f = track.frames[t];
     pts[t] = f.pts_s;
+    swapped[t] = static_cast<int32_t>(f.sides_swapped | (f.depth_mirrored ? 8u : 0u));
     if (!f.found) continue;
     std::array<Eigen::Vector2f, 33> px;
     for (int j = 0; j < 33; ++j) {
@@ -92,6 +95,7 @@ io::NpzArchive track_to_npz(const PoseTrack& track) {
   npz.set("roi", NpyArray::floats(roi, {T, 4}));
   npz.set("scores", NpyArray::floats(scores, {T, 2}));
   npz.set("pts_s", NpyArray::doubles(pts, {T}));
+  npz.set("sides_swapped", NpyArray::int32s(swapped, {T}));
   npz.set("camera_focal_px", NpyArray::scalar(track.camera.focal_px));
   npz.set("camera_principal_px", NpyArray::doubles({track.camera.principal_px.x(), track.camera.principal_px.y()}, {2}));
   std::vector<double> r(9);

@@ -11,10 +11,12 @@
 //   roi              float32 [T, 4]      centre x, centre y, side px, rotation rad
 //   scores           float32 [T, 2]      detector score (0 while tracking), pose flag
 //   pts_s            float64 [T]         frame timestamps
+//   sides_swapped    int32   [T]         what reenact undid of the landmark model's output (pose/sides.h):
+//                                        1 trunk, 2 arms, 4 legs labels swapped; 8 depth mirrored
 //   camera_focal_px, camera_principal_px [2], camera_up_from_camera [3, 3], image_size [2]
 // so that the 3D sequence projects back into the video: pixel = K · (R^T · X) (LiftedCamera).
 //
-//   PoseTrack track = assemble_track(std::move(frames), width, height, fps, "walk.mp4", {});
+//   PoseTrack track = assemble_track(std::move(frames), width, height, fps, "walk.mp4", config);
 //   save_pose_track(track, "walk.npz");
 #pragma once
 
@@ -23,8 +25,8 @@
 
 #include "io/npz.h"
 #include "io/pose_sequence.h"
-#include "pose/lifting.h"
-#include "pose/tracker.h"
+#include "pose/pose_config.h"
+#include "pose/sides.h"
 
 namespace reenact::pose {
 
@@ -33,12 +35,14 @@ struct PoseTrack {
   LiftedCamera camera;
   PoseSequence body;              // H36M-17, lifted
   std::string landmark_model;
+  SideReport sides;               // the left/right decision over the track (pose/sides.h)
   int64_t found() const;
 };
 
+// finish_track (sides, smoothing) with config.tracker, then lifting with config.lifting.
 // Error(kNoPerson) naming the source when no frame has a person.
 PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, double fps, const std::string& source,
-                         const LiftOptions& options);
+                         const PoseConfig& config);
 io::NpzArchive track_to_npz(const PoseTrack& track);
 void save_pose_track(const PoseTrack& track, const std::string& path);
 

@@ -42,27 +42,24 @@ void TrackerOptions::validate() const {
   aux_filter.validate();
   world_filter.validate();
   if (person_index < 0) throw Error(ErrorCode::kConfig, "tracker.person_index must be >= 0");
+  if (!(side_override_cost > 0.0f))
+    throw Error(ErrorCode::kConfig, "tracker.side_override_cost = " + std::to_string(side_override_cost) + ": must be > 0");
+  if (!(side_jump_margin >= 0.0f))
+    throw Error(ErrorCode::kConfig, "tracker.side_jump_margin = " + std::to_string(side_jump_margin) + ": must be >= 0");
   if (tile_px != 0 && tile_px < 96) throw Error(ErrorCode::kConfig, "tracker.tile_px = " + std::to_string(tile_px) + ": use 0 (off) or >= 96");
 }
 
 PoseTracker::PoseTracker(const TrackerOptions& options, std::shared_ptr<const PoseModels> models)
-    : options_(options), models_(std::move(models)),
-      body_smoother_(options.landmark_filter, ValueScaling::kObjectSize),
-      aux_smoother_(options.aux_filter, ValueScaling::kObjectSize),
-      world_smoother_(options.world_filter, ValueScaling::kNone) {
+    : options_(options), models_(std::move(models)), smoother_(options) {
   options_.validate();
   if (!models_) throw Error(ErrorCode::kInternal, "PoseTracker without models");
 }
 
 void PoseTracker::reset() {
   roi_.reset();
-  axes_.reset();
   last_hip_.reset();
   lost_at_ = -1;
-  body_smoother_.reset();
-  aux_smoother_.reset();
-  world_smoother_.reset();
-  visibility_smoother_.reset();
+  smoother_.reset();
 }
 
 std::vector<Detection> PoseTracker::detect(const cv::Mat& bgr) const {
@@ -137,46 +134,6 @@ bool PoseTracker::run_landmarks(const cv::Mat& bgr, const Roi& roi, FramePose& o
   return true;
 }
 
-// BlazePose's left/right pairs (the person's left has the odd index from 1 on).
-constexpr std::pair<int, int> kSidePairs[] = {{1, 4},   {2, 5},   {3, 6},   {7, 8},   {9, 10},  {11, 12},
-                                              {13, 14}, {15, 16}, {17, 18}, {19, 20}, {21, 22}, {23, 24},
-                                              {25, 26}, {27, 28}, {29, 30}, {31, 32}};
-
-void PoseTracker::keep_sides(FramePose& p) {
-  auto axes = [&] {
-    const auto& w = p.landmarks.world_m;
-    return std::pair<Eigen::Vector3f, Eigen::Vector3f>((w[23] - w[24]).normalized(), (w[11] - w[12]).normalized());
-  };
-  auto current = axes();
-  // Hips and shoulders both turned over by more than 120 deg since the last frame: a label flip.
-  if (axes_ && current.first.dot(axes_->first) < -0.5f && current.second.dot(axes_->second) < -0.5f) {
-    for (const auto& [l, r] : kSidePairs) {
-      std::swap(p.landmarks.body[l], p.landmarks.body[r]);
-      std::swap(p.landmarks.world_m[l], p.landmarks.world_m[r]);
-    }
-    spdlog::debug("pose: frame {}: left/right labels flipped by the model, swapped back", p.index);
-    current = axes();
-  }
-  axes_ = current;
-}
-
-void PoseTracker::smooth(FramePose& p) {
-  std::vector<Eigen::Vector3f> body, aux, world(p.landmarks.world_m.begin(), p.landmarks.world_m.end());
-  std::vector<float> visibility;
-  for (const Landmark& l : p.landmarks.body) body.push_back(l.image_px), visibility.push_back(l.visibility);
-  for (const Landmark& l : p.landmarks.aux) aux.push_back(l.image_px);
-  body = body_smoother_.apply(body, p.pts_s);
-  aux = aux_smoother_.apply(aux, p.pts_s);
-  world = world_smoother_.apply(world, p.pts_s);
-  visibility = visibility_smoother_.apply(visibility);
-  for (int j = 0; j < kBodyLandmarkCount; ++j) {
-    p.landmarks.body[j].image_px = body[j];
-    p.landmarks.body[j].visibility = visibility[j];
-    p.landmarks.world_m[j] = world[j];
-  }
-  for (int j = 0; j < kAuxLandmarkCount; ++j) p.landmarks.aux[j].image_px = aux[j];
-}
-
 FramePose PoseTracker::process(const io::Frame& frame) {
   FramePose out;
   out.index = frame.index;
@@ -197,8 +154,7 @@ FramePose PoseTracker::process(const io::Frame& frame) {
       lost_at_ = frame.index;
     }
     roi_.reset();
-    axes_.reset();
-    body_smoother_.reset(), aux_smoother_.reset(), world_smoother_.reset(), visibility_smoother_.reset();
+    smoother_.reset();
     return out;
   }
   if (lost_at_ >= 0) {
@@ -207,8 +163,8 @@ FramePose PoseTracker::process(const io::Frame& frame) {
     lost_at_ = -1;
   }
   out.found = true;
-  if (options_.keep_sides) keep_sides(out);
-  if (options_.smoothing) smooth(out);
+  out.raw = out.landmarks;  // the side decision and the final smoothing are made over the whole track
+  if (options_.smoothing) smoother_.apply(out.raw, out.pts_s, out.landmarks);
   roi_ = tracking_roi(out.landmarks);
   last_hip_ = out.landmarks.aux[0].image_px.head<2>();
   return out;

@@ -27,6 +27,7 @@
 #include "pose/landmarks.h"
 #include "pose/one_euro.h"
 #include "pose/pose_models.h"
+#include "pose/pose_smoother.h"
 #include "pose/roi.h"
 
 namespace reenact::pose {
@@ -44,8 +45,11 @@ struct TrackerOptions {
   Person person = Person::kLargest;  // which detection starts the track when there are several
   int person_index = 0;              // kIndex: 0 = largest, 1 = second largest, ...
   Eigen::Vector2f near_px{0, 0};     // kNearest: image point the person is nearest to
-  bool keep_sides = true;            // undo one-frame left/right label flips (the body cannot turn
-                                     // 120 deg between two frames; the landmark model sometimes does)
+  bool keep_sides = true;            // decide left/right over the whole track (pose/sides.h): undo the
+                                     // landmark model's label swaps, which break the limbs' continuity
+  float side_override_cost = 0.02f;  // keep_sides: cost of overriding the model's labels on one frame,
+                                     // in torso lengths of limb motion (higher = trust the model more)
+  float side_jump_margin = 0.1f;     // the side-jump metric: mirrored more continuous by this much
   int tile_px = 0;                   // > 0: also detect on square tiles of this size (stride half a
                                      // tile) when the whole frame finds nobody: small people
   void validate() const;             // Error(kConfig)
@@ -55,7 +59,11 @@ struct FramePose {
   bool found = false;
   int64_t index = 0;
   double pts_s = 0.0;
-  PoseLandmarks landmarks;        // body (33), aux (2), world (33)
+  PoseLandmarks landmarks;        // body (33), aux (2), world (33): smoothed, sides decided
+  PoseLandmarks raw;              // the model's landmarks before smoothing (finish_track starts from them)
+  unsigned sides_swapped = 0;     // finish_track swapped the model's left/right labels of these groups
+                                  // (bit g = pose::SideGroup g) on this frame
+  bool depth_mirrored = false;    // finish_track mirrored the model's depth back on this frame
   Roi roi;                        // the crop the landmarks came from
   float detection_score = 0.0f;   // of the detection that started the track (0 while tracking)
   float pose_score = 0.0f;        // landmark model's pose flag
@@ -74,17 +82,13 @@ class PoseTracker {
  private:
   std::optional<Detection> choose(const std::vector<Detection>& found, int width, int height) const;
   bool run_landmarks(const cv::Mat& bgr, const Roi& roi, FramePose& out) const;
-  void smooth(FramePose& pose);
-  void keep_sides(FramePose& pose);
 
   TrackerOptions options_;
   std::shared_ptr<const PoseModels> models_;
   std::optional<Roi> roi_;                    // tracking ROI for the next frame
   std::optional<Eigen::Vector2f> last_hip_;   // image px of the tracked person's hip centre
   int64_t lost_at_ = -1;
-  std::optional<std::pair<Eigen::Vector3f, Eigen::Vector3f>> axes_;  // last world hip and shoulder axes (left - right)
-  LandmarkSmoother body_smoother_, aux_smoother_, world_smoother_;
-  VisibilitySmoother visibility_smoother_;
+  PoseSmoother smoother_;
 };
 
 }  // namespace reenact::pose

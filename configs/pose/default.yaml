@@ -8,7 +8,12 @@ tracker:
   refine_with_heatmap: true  # RefineLandmarksFromHeatmap (moves points by 0.5-1.2 % of the ROI)
   segmentation: true         # person mask (needed by --overlay)
   tile_px: 0                 # > 0: detect on tiles of this size when the whole frame finds nobody
-  keep_sides: true           # undo one-frame left/right label flips of the landmark model
+  keep_sides: true           # decide left/right over the whole track: undo the landmark model's label
+                             # swaps (they break the limbs' continuity; true turns do not)
+  side_override_cost: 0.02   # cost of overriding the model's labels on one frame, in torso lengths of
+                             # limb motion: higher trusts the model more (> 0)
+  side_jump_margin: 0.1      # side-jump metric in --json: a frame pair counts when mirroring one frame
+                             # makes the limbs more continuous by this many torso lengths (>= 0)
 
 smoothing:                   # One-Euro filters (Casiez et al.); MediaPipe's PoseLandmarkFiltering
   enabled: true

@@ -13,6 +13,8 @@
 #include <memory>
 #include <optional>
 
+#include <opencv2/imgcodecs.hpp>
+
 #include "io/error.h"
 #include "io/video_reader.h"
 #include "io/video_writer.h"
@@ -97,6 +99,23 @@ void check_output_folder(const std::string& path) {
     throw Error(ErrorCode::kOutput, "cannot write '" + path + "': folder '" + parent.string() + "' does not exist");
 }
 
+int64_t n_frames(const pose::PoseTrack& track) { return static_cast<int64_t>(track.frames.size()); }
+
+// The left/right decision and its metric (pose/sides.h): side jumps are frame pairs whose limbs are
+// more continuous with one frame mirrored — in the landmark model's labels and in the output.
+nlohmann::json sides_json(const pose::SideReport& r) {
+  auto c = [](const pose::SideContinuity& s) {
+    return nlohmann::json{{"frame_pairs", s.pairs}, {"side_jumps", s.jumps}, {"depth_flips", s.depth_flips},
+                          {"limb_motion", s.mean_motion},
+                          {"limb_motion_mirrored", s.mean_mirrored}};
+  };
+  nlohmann::json groups;
+  for (int g = 0; g < pose::kSideGroupCount; ++g) groups[pose::to_string(pose::SideGroup(g))] = r.swapped[g];
+  return {{"swapped_frames", r.swapped_frames}, {"swapped_by_group", groups},
+          {"depth_mirrored_frames", r.depth_mirrored_frames}, {"model", c(r.model)},
+          {"output", c(r.output)}};
+}
+
 int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   check_output_folder(o.out);
   check_not_an_input(o.out, {o.video, o.config});
@@ -119,9 +138,13 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   ProgressBar bar("pose", total, progress_wanted(global.quiet));
   std::vector<pose::FramePose> frames;
   const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::vector<uchar>> overlay_masks;  // PNG: the overlay is drawn after the whole-track side decision
   for (io::Frame f; (o.max_frames == 0 || reader.frames_read() < o.max_frames) && reader.read(f);) {
     pose::FramePose p = tracker.process(f);
-    if (overlay) overlay->write(draw_pose_overlay(f.bgr, p));
+    if (overlay) {
+      overlay_masks.emplace_back();
+      if (!p.mask.empty()) cv::imencode(".png", p.mask, overlay_masks.back());
+    }
     p.mask.release();
     frames.push_back(std::move(p));
     bar.update(static_cast<int64_t>(frames.size()));
@@ -145,8 +168,21 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
     }
   }
   pose::PoseTrack track = pose::assemble_track(std::move(frames), reader.frame_width(), reader.frame_height(), fps,
-                                               o.video, config.lifting);
+                                               o.video, config);
   track.landmark_model = std::string("blazepose-") + o.model;
+  if (overlay) {
+    io::VideoReader again(o.video);
+    ProgressBar overlay_bar("overlay", n_frames(track), progress_wanted(global.quiet));
+    io::Frame f;
+    for (size_t t = 0; t < track.frames.size() && again.read(f); ++t) {
+      pose::FramePose& p = track.frames[t];
+      if (!overlay_masks[t].empty()) p.mask = cv::imdecode(overlay_masks[t], cv::IMREAD_GRAYSCALE);
+      overlay->write(draw_pose_overlay(f.bgr, p));
+      p.mask.release();
+      overlay_bar.update(static_cast<int64_t>(t + 1));
+    }
+    overlay_bar.finish();
+  }
   save_pose_track(track, o.out);
   if (overlay) overlay->close();
   const int64_t n = static_cast<int64_t>(track.frames.size());
@@ -155,6 +191,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
                                   {"fps_processed", n / seconds}, {"seconds", seconds},
                                   {"bone_length_cv", mean_bone_cv(track.body)}, {"focal_px", track.camera.focal_px},
                                   {"model", track.landmark_model},
+                                  {"sides", sides_json(track.sides)},
                                   {"video_integrity", {{"frames_expected", integrity.frames_expected},
                                                        {"frames_decoded", integrity.frames_decoded},
                                                        {"truncated", integrity.truncated()},
@@ -164,6 +201,9 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
                                                        {"summary", integrity.describe()}}}};
   if (o.json) std::cout << summary.dump(2) << "\n";
   spdlog::info("'{}': pose on {} of {} frames, {:.1f} fps; wrote '{}'", o.video, track.found(), n, n / seconds, o.out);
+  if (track.sides.swapped_frames > 0 || track.sides.output.jumps > 0)
+    spdlog::info("left/right: the model's labels swapped back on {} frames; side jumps {} in the model's labels, {} "
+                 "in the output", track.sides.swapped_frames, track.sides.model.jumps, track.sides.output.jumps);
   return 0;
 }
 

@@ -286,7 +286,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   pose::PoseTrack track;
   try {
     track = pose::assemble_track(std::move(frames), reader.frame_width(), reader.frame_height(),
-                                 reader.info().fps.value(), video, config.lifting);
+                                 reader.info().fps.value(), video, config);
   } catch (const Error& e) {
     if (e.code() == ErrorCode::kNoPerson) throw Error(e.code(), "the " + r.what + " video: " + e.what());
     throw;

@@ -10,4 +10,6 @@ target_sources(test_pose PRIVATE lifting_test.cpp)
 target_sources(test_pose PRIVATE anchors_test.cpp detection_test.cpp roi_test.cpp landmarks_test.cpp one_euro_test.cpp h36m_from_blazepose_test.cpp)
 # The whole stage on the real videos and images (slow: decodes and tracks ~2,100 frames).
 target_sources(test_pose PRIVATE tracker_test.cpp)
+# The whole-track left/right decision with planted swaps on a real clip (tracks 220 frames).
+target_sources(test_pose PRIVATE sides_test.cpp)
 gtest_discover_tests(test_pose DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pose)
