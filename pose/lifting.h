@@ -8,8 +8,17 @@
 //   u_j - c_x = f (X_j + T_x) / (Z_j + T_z),  v_j - c_y = f (Y_j + T_y) / (Z_j + T_z)
 //   => f T_x - (u_j - c_x) T_z = (u_j - c_x) Z_j - f X_j   (and likewise for y),
 // each equation weighted by the landmark's visibility. The camera-frame body is then W_j + T.
-// Gravity: the camera is assumed still; "up" is the mean direction from the hip centre to the
-// shoulder centre over all frames (a person mostly stands upright). The output frame is the
+// Gravity: the camera is assumed still. "Up" is the normal of the floor the feet stand on: while
+// both feet are still (heel and toe keep their place in the image) the vectors heel to heel and
+// toe to toe lie on the floor, and so do those between footprints (a still foot's lifted position:
+// the walk's path); up is the direction most perpendicular to all of them (the smallest
+// eigenvector of their scatter, weighted by length). Where they span only a line (feet side by
+// side, never a step: source "feet+trunk"), the trunk (hip centre → shoulder centre, averaged)
+// decides the direction along it; without still feet (fewer than kMinFloorVectors) up is the
+// trunk's alone (source "trunk"). The
+// trunk leans (walking, bowing), the floor does not: on a walk leaning 21°, the trunk-only up was
+// off by about as much. Reported: which was used, the floor vectors' RMS angle to the floor
+// (residual) and the angle between floor normal and trunk (the mean lean). The output frame is the
 // camera's with y flipped to point up and z to point toward the camera (right-handed, y up, the
 // camera at the origin looking along -z), tilted by the smallest rotation that makes "up" +y.
 // Limits: the focal length is assumed (default: 60 deg horizontal field of view, a common phone /
@@ -23,6 +32,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 namespace reenact::pose {
@@ -47,6 +57,11 @@ struct LiftedCamera {
   Eigen::Vector2d principal_px = Eigen::Vector2d::Zero();
   int width = 0, height = 0;
   Eigen::Matrix3d up_from_camera = Eigen::Matrix3d::Identity();
+  // How "up" was found (see above).
+  std::string up_source = "trunk";  // "feet" (the floor), "feet+trunk" or "trunk"
+  int floor_vectors = 0;            // still-foot vectors used
+  double up_residual_deg = 0.0;     // RMS angle of the floor vectors to the floor found (feet only)
+  double lean_deg = 0.0;            // angle between the floor normal and the mean trunk direction
 
   // Pixel of an output-frame point (for projecting a 3D sequence back into the video).
   Eigen::Vector2d project(const Eigen::Vector3d& output_point) const;
@@ -56,7 +71,10 @@ struct LiftedCamera {
 // visibility > 0; Error(kInput) otherwise.
 Eigen::Vector3d solve_translation(const LiftInput& frame, double focal_px, const Eigen::Vector2d& principal_px);
 
-// Camera intrinsics from the options, and the up direction from every frame given.
+inline constexpr int kMinFloorVectors = 50;
+
+// Camera intrinsics from the options, and the up direction from the frames: every frame of the
+// video in order (a frame without a pose has an empty world_m), for the feet's stillness.
 LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, int height, const LiftOptions& options);
 
 // The 33 landmarks of a frame in the output frame: metres, y up, camera at the origin.

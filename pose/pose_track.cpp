@@ -16,7 +16,7 @@ PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, d
   PoseTrack track;
   track.sides = finish_track(frames, config.tracker);
   std::vector<LiftInput> inputs(frames.size());
-  std::vector<LiftInput> found;
+  int64_t found = 0;
   for (size_t t = 0; t < frames.size(); ++t) {
     frames[t].mask.release();
     int visible = 0;
@@ -29,12 +29,12 @@ PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, d
       in.image_px.push_back(frames[t].landmarks.body[j].image_px.head<2>());
       in.visibility.push_back(frames[t].landmarks.body[j].visibility);
     }
-    found.push_back(in);
+    ++found;
   }
-  if (found.empty())
+  if (found == 0)
     throw Error(ErrorCode::kNoPerson, "no person found in '" + source + "' (" + std::to_string(frames.size()) +
                                           " frames); is a whole person visible? For small people try --tiles 256");
-  track.camera = estimate_camera(found, width, height, config.lifting);
+  track.camera = estimate_camera(inputs, width, height, config.lifting);  // every frame, in order
   track.body = PoseSequence(Skeleton::h36m17(), fps, static_cast<int64_t>(frames.size()));
   track.body.valid.assign(frames.size(), 0);
   track.body.source = source;
@@ -103,6 +103,9 @@ io::NpzArchive track_to_npz(const PoseTrack& track) {
     for (int j = 0; j < 3; ++j) r[i * 3 + j] = track.camera.up_from_camera(i, j);
   npz.set("camera_up_from_camera", NpyArray::doubles(r, {3, 3}));
   npz.set("image_size", NpyArray::int64s({track.camera.width, track.camera.height}, {2}));
+  npz.set("camera_up_source", NpyArray::string(track.camera.up_source));
+  npz.set("camera_up_residual_deg", NpyArray::scalar(track.camera.up_residual_deg));
+  npz.set("camera_lean_deg", NpyArray::scalar(track.camera.lean_deg));
   npz.set("landmark_model", NpyArray::string(track.landmark_model));
   return npz;
 }

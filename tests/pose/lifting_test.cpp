@@ -104,3 +104,69 @@ TEST(Lifting, BadOptionsAreConfigErrors) {
 
 }  // namespace
 }  // namespace reenact::pose
+
+namespace reenact::pose {
+namespace {
+
+// A person leaning 20° forward walks 1.8 m to the right in front of a camera tilted 15° down; the
+// feet step (each still for a while, both still in between) on a level floor. Up must come from
+// the floor, not the trunk: within 1°, where the trunk alone is off by the lean.
+TEST(Lifting, UpComesFromTheFeetWhenTheTrunkLeans) {
+  const int width = 1280, height = 720;
+  const double f = 0.5 * width / std::tan(M_PI / 6);
+  const Eigen::Vector2d c(640, 360);
+  const Eigen::Matrix3d tilt = Eigen::AngleAxisd(-15 * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const double lean = 20 * M_PI / 180;
+  // Floor frame: camera axes before the tilt (x right, y down, z away); the floor is y = 0.95 below
+  // the hip; the walk goes along +x, the person's left is towards the camera (-z).
+  auto foot_x = [](int k, int side) {  // each foot: still 14 frames, then moving 6 (steps of 0.6 m)
+    const int phase = k + (side == 0 ? 0 : 10);
+    const int step = phase / 20, in = phase % 20;
+    const double from = -1.2 + 0.6 * step + (side == 0 ? 0.0 : -0.3);
+    return in < 14 ? from : from + 0.6 * (in - 13) / 6.0;
+  };
+  auto foot_up = [](int k, int side) {
+    const int in = (k + (side == 0 ? 0 : 10)) % 20;
+    return in < 14 ? 0.0 : 0.08 * std::sin(M_PI * (in - 13) / 6.0);
+  };
+  std::vector<LiftInput> frames;
+  for (int k = 0; k < 60; ++k) {
+    const Eigen::Vector3d hip(-1.0 + 0.03 * k, 0, 0);
+    std::vector<Eigen::Vector3d> g(33, hip + Eigen::Vector3d(0.5 * std::sin(lean), -0.55 * std::cos(lean), 0));  // head
+    const Eigen::Vector3d shoulders = hip + Eigen::Vector3d(0.5 * std::sin(lean), -0.5 * std::cos(lean), 0);
+    g[11] = shoulders + Eigen::Vector3d(0, 0, -0.17), g[12] = shoulders + Eigen::Vector3d(0, 0, 0.17);
+    g[23] = hip + Eigen::Vector3d(0, 0, -0.1), g[24] = hip + Eigen::Vector3d(0, 0, 0.1);
+    g[0] = shoulders + Eigen::Vector3d(0.12, -0.15, 0);
+    for (int side = 0; side < 2; ++side) {
+      const double z = side == 0 ? -0.1 : 0.1, x = foot_x(k, side), up = foot_up(k, side);
+      g[29 + side] = {x, 0.92 - up, z};        // heel, a few cm above the floor
+      g[31 + side] = {x + 0.2, 0.95 - up, z};  // toe on it
+      g[27 + side] = {x + 0.02, 0.85 - up, z};
+      g[25 + side] = 0.5 * (g[27 + side] + g[23 + side]) + Eigen::Vector3d(0.05, 0, 0);
+    }
+    for (int j : {13, 15, 17, 19, 21}) g[j] = shoulders + Eigen::Vector3d(0.1, 0.3, -0.2);
+    for (int j : {14, 16, 18, 20, 22}) g[j] = shoulders + Eigen::Vector3d(-0.1, 0.3, 0.2);
+    std::vector<Eigen::Vector3f> world;
+    for (const auto& p : g) world.push_back((tilt * (p - hip)).cast<float>());
+    frames.push_back(project(world, tilt * hip + Eigen::Vector3d(0, 0, 5), f, c));
+  }
+  const LiftedCamera cam = estimate_camera(frames, width, height, {});
+  EXPECT_EQ(cam.up_source, "feet");
+  const Eigen::Vector3d up_camera = cam.up_from_camera.transpose() * Eigen::Vector3d::UnitY();  // in camera axes
+  const Eigen::Vector3d truth = tilt * -Eigen::Vector3d::UnitY();  // camera y points down
+  const double error = std::acos(std::clamp(up_camera.dot(truth), -1.0, 1.0)) * 180 / M_PI;
+  std::printf("up from the feet: %.2f deg off (lean %.1f deg, residual %.2f deg, %d floor vectors)\n", error,
+              cam.lean_deg, cam.up_residual_deg, cam.floor_vectors);
+  EXPECT_LT(error, 1.0);
+  EXPECT_NEAR(cam.lean_deg, 20.0, 1.0);
+  // Without still feet the trunk decides: off by the lean.
+  for (auto& fr : frames)
+    for (int j = 27; j < 33; ++j) fr.visibility[j] = 0;
+  const LiftedCamera trunk = estimate_camera(frames, width, height, {});
+  EXPECT_EQ(trunk.up_source, "trunk");
+  const Eigen::Vector3d trunk_up = trunk.up_from_camera.transpose() * Eigen::Vector3d::UnitY();
+  EXPECT_GT(std::acos(std::clamp(trunk_up.dot(truth), -1.0, 1.0)) * 180 / M_PI, 15.0);
+}
+
+}  // namespace
+}  // namespace reenact::pose
