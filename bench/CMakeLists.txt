@@ -22,3 +22,6 @@ target_compile_definitions(appearance_bench PRIVATE REENACT_SOURCE_DIR="${CMAKE_
 
 add_executable(side_bench side_bench.cpp)
 target_link_libraries(side_bench PRIVATE reenact_pose)
+
+add_executable(up_check up_check.cpp)
+target_link_libraries(up_check PRIVATE reenact_io ${OpenCV_LIBS})

@@ -58,7 +58,14 @@ namespace {
 // vector dips about 20° on a flat floor), so only vectors between like landmarks are used.
 constexpr int kHeel[2] = {29, 30}, kToe[2] = {31, 32};  // left, right
 constexpr float kFootVisible = 0.5f;
-constexpr double kStillFraction = 0.03;  // a still foot moves less than this share of the torso per frame
+constexpr double kStillFraction = 0.03;
+// Shorter vectors tilt with the landmarks' height noise (about 2 cm: 6° over feet side by side, so
+// feet together say nothing about up; measured on the dumbbell clip, whose 0.2 m heel-to-heel vector
+// rolled the floor by 7° against a level camera).
+constexpr double kMinFloorVector_m = 0.35;
+// Above this RMS angle the floor vectors do not describe one plane (measured: 13° on the panning
+// street clip, 1.3° on the static walk, 6.7° on the aerobics clip's side steps).
+constexpr double kMaxFloorResidual_deg = 8.0;  // a still foot moves less than this share of the torso per frame
 
 Eigen::Vector3d trunk_up(const std::vector<LiftInput>& frames) {
   Eigen::Vector3d up = Eigen::Vector3d::Zero();
@@ -103,7 +110,7 @@ FloorFit fit_floor(const std::vector<LiftInput>& frames, double focal, const Eig
   std::vector<std::pair<Eigen::Vector3d, double>> vectors;  // unit vector, weight (its length)
   auto add = [&](const Eigen::Vector3d& v) {
     const double n = v.norm();
-    if (n > 0.05 && std::isfinite(n)) vectors.push_back({v / n, std::min(n, 2.0)});
+    if (n > kMinFloorVector_m && std::isfinite(n)) vectors.push_back({v / n, std::min(n, 2.0)});
   };
   // Footprints: runs of stillness of one foot, at their mean lifted heel/toe position.
   struct Footprint {
@@ -172,10 +179,11 @@ LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, in
   Eigen::Vector3d up = trunk;
   const FloorFit floor = fit_floor(frames, cam.focal_px, cam.principal_px, trunk);
   cam.floor_vectors = floor.vectors;
-  if (floor.vectors >= kMinFloorVectors) {
+  cam.up_residual_deg = floor.residual_deg;
+  // Floor vectors that disagree (a moving camera makes feet look still or moving at random): the trunk.
+  if (floor.vectors >= kMinFloorVectors && floor.residual_deg <= kMaxFloorResidual_deg) {
     up = floor.normal;
     cam.up_source = floor.spans_floor ? "feet" : "feet+trunk";
-    cam.up_residual_deg = floor.residual_deg;
     cam.lean_deg = std::acos(std::clamp(up.dot(trunk), -1.0, 1.0)) * 180.0 / M_PI;
   }
   // Camera axes (x right, y down, z away) -> output (x right, y up, z toward the camera) is a flip

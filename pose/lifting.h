@@ -14,8 +14,9 @@
 // the walk's path); up is the direction most perpendicular to all of them (the smallest
 // eigenvector of their scatter, weighted by length). Where they span only a line (feet side by
 // side, never a step: source "feet+trunk"), the trunk (hip centre → shoulder centre, averaged)
-// decides the direction along it; without still feet (fewer than kMinFloorVectors) up is the
-// trunk's alone (source "trunk"). The
+// decides the direction along it; without still feet (fewer than kMinFloorVectors), or when the
+// floor vectors do not lie in one plane (RMS angle above 8°: a moving camera), up is the trunk's
+// alone (source "trunk"). The
 // trunk leans (walking, bowing), the floor does not: on a walk leaning 21°, the trunk-only up was
 // off by about as much. Reported: which was used, the floor vectors' RMS angle to the floor
 // (residual) and the angle between floor normal and trunk (the mean lean). The output frame is the
@@ -60,7 +61,7 @@ struct LiftedCamera {
   // How "up" was found (see above).
   std::string up_source = "trunk";  // "feet" (the floor), "feet+trunk" or "trunk"
   int floor_vectors = 0;            // still-foot vectors used
-  double up_residual_deg = 0.0;     // RMS angle of the floor vectors to the floor found (feet only)
+  double up_residual_deg = 0.0;     // RMS angle of the floor vectors to the floor found (0 without any)
   double lean_deg = 0.0;            // angle between the floor normal and the mean trunk direction
 
   // Pixel of an output-frame point (for projecting a 3D sequence back into the video).
