@@ -5,6 +5,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 
 #include <opencv2/core.hpp>
 
@@ -77,7 +78,9 @@ AppearanceModel read_appearance_model(torch::serialize::InputArchive& a, const s
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {
-  io::write_atomically(path, [&](const std::string& part) { archive.save_to(part); });
+  std::ostringstream bytes;  // in memory first: libtorch's file writer aborts on a failed write
+  archive.save_to(bytes);
+  io::write_file_atomically(path, bytes.str());
 }
 
 void save_appearance_model(const AppearanceModel& model, const std::string& path) {

@@ -260,7 +260,9 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   int64_t sitting_steps = 0;
   bool stopped = false, out_of_time = false;  // out_of_time: decided by all processes at the last step
   while (step < t.steps) {
-    if (par.world == 1) out_of_time = settings.minutes > 0 && elapsed_s() >= settings.minutes * 60;
+    if (par.world == 1)
+      out_of_time = (settings.minutes > 0 && elapsed_s() >= settings.minutes * 60) ||
+                    (settings.stop_requested && settings.stop_requested());
     if (out_of_time || (settings.stop_after > 0 && sitting_steps >= settings.stop_after)) {
       stopped = true;
       break;
@@ -340,7 +342,9 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
                                    L.alpha.item<double>(), L.kl.item<double>(), L.regressor.item<double>()};
     if (par.world > 1) {
       for (double& v : numbers) v *= share;
-      numbers.push_back(settings.minutes > 0 && elapsed_s() >= settings.minutes * 60 ? 1.0 : 0.0);
+      const bool stop = (settings.minutes > 0 && elapsed_s() >= settings.minutes * 60) ||
+                        (settings.stop_requested && settings.stop_requested());
+      numbers.push_back(stop ? 1.0 : 0.0);
       par.sum(numbers);
       out_of_time = numbers.back() > 0;
     }

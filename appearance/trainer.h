@@ -53,6 +53,7 @@ struct TrainerSettings {
   std::string models_dir;    // for the BlazePose perceptual network
   int record_every = 25;     // steps per StepRecord
   DataParallel parallel;     // one process unless launched as several (pipeline/distributed.h)
+  std::function<bool()> stop_requested;  // polled before every step (Ctrl-C): stop, checkpoint kept
 };
 
 struct TrainerCallbacks {

@@ -146,7 +146,9 @@ std::string default_model_path() {
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {
-  io::write_atomically(path, [&](const std::string& part) { archive.save_to(part); });
+  std::ostringstream bytes;  // in memory first: libtorch's file writer aborts on a failed write
+  archive.save_to(bytes);
+  io::write_file_atomically(path, bytes.str());
 }
 
 void save_behavior_model(const BehaviorModel& model, const std::string& path) {

@@ -11,6 +11,7 @@ const char* to_string(ErrorCode code) {
     case ErrorCode::kNoPerson: return "no-person";
     case ErrorCode::kOutput: return "output";
     case ErrorCode::kInterrupted: return "interrupted";
+    case ErrorCode::kTerminated: return "terminated";
     case ErrorCode::kInternal: return "internal";
   }
   return "unknown";

@@ -17,7 +17,8 @@ enum class ErrorCode : int {
   kModel = 5,      // model file missing or not the expected model
   kNoPerson = 6,   // no person found where one is needed
   kOutput = 7,     // output cannot be written
-  kInterrupted = 130,  // stopped by SIGINT / SIGTERM (Ctrl-C); nothing half-written is left
+  kInterrupted = 130,  // stopped by SIGINT (Ctrl-C); nothing half-written is left
+  kTerminated = 143,   // stopped by SIGTERM (kill, Slurm's scancel); nothing half-written is left
   kInternal = 70,  // a bug: an invariant of reenact itself failed
 };
 

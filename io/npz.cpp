@@ -1,5 +1,7 @@
 #include "io/npz.h"
 
+#include "io/atomic_file.h"
+
 #include <zip.h>
 
 #include <charconv>
@@ -314,7 +316,8 @@ void NpzArchive::write(const std::string& path) const {
     if (out) fs::rename(part, path, ec);
     if (!out || ec) {
       fs::remove(part, ec);
-      throw Error(ErrorCode::kOutput, "cannot write '" + path + "' (folder missing, not writable or disk full?)");
+      const std::string room = out_of_space(path);
+      throw Error(ErrorCode::kOutput, "cannot write '" + path + "'" + (room.empty() ? " (folder missing, not writable or disk full?)" : ": " + room));
     }
     return;
   }
@@ -334,9 +337,9 @@ void NpzArchive::write(const std::string& path) const {
     zip_set_file_compression(zip.get(), idx, ZIP_CM_DEFLATE, 1);  // fast deflate, like savez_compressed
   }
   if (zip_close(zip.get()) != 0) {
-    const std::string why = zip_strerror(zip.get());
+    const std::string why = zip_strerror(zip.get()), room = out_of_space(path);
     fs::remove(part, ec);
-    throw Error(ErrorCode::kOutput, "cannot write '" + path + "': " + why);
+    throw Error(ErrorCode::kOutput, "cannot write '" + path + "': " + why + (room.empty() ? "" : "; " + room));
   }
   zip.release();  // zip_close freed it
   fs::rename(part, path, ec);

@@ -29,7 +29,7 @@ add_library(reenact_pipeline
   transfer/appearance_fit.cpp
   transfer/debug_viewer.cpp
   cli/transfer.cpp
-  batch/batch_jobs.cpp
+  batch/batch_jobs.cpp batch/batch_hash.cpp
   batch/batch_runner.cpp
   cli/batch.cpp
   distributed.cpp

@@ -24,10 +24,14 @@ void install_interrupt_handler() {
 
 bool interrupted() { return g_signal.load() != 0; }
 
+void throw_interrupted(const std::string& message) {
+  const bool term = g_signal.load() == SIGTERM;
+  throw Error(term ? ErrorCode::kTerminated : ErrorCode::kInterrupted,
+              std::string(term ? "terminated (SIGTERM)" : "interrupted (Ctrl-C)") + "; " + message);
+}
+
 void throw_if_interrupted() {
-  if (interrupted())
-    throw Error(ErrorCode::kInterrupted, std::string("interrupted (") + (g_signal.load() == SIGTERM ? "SIGTERM" : "Ctrl-C") +
-                                             "); no output was written");
+  if (interrupted()) throw_interrupted("no output was written");
 }
 
 }  // namespace reenact::pipeline

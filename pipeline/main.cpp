@@ -2,6 +2,7 @@
 // line, sets up logging and the process settings, runs one subcommand and turns every error into
 // one clear line on stderr and its exit code (README: "Exit codes").
 #include <CLI/CLI.hpp>
+#include <csignal>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 
@@ -46,6 +47,9 @@ std::string version_text() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Past the file size limit (ulimit -f) a write fails (EFBIG) instead of killing the process, so
+  // the writers remove their .part files and say so (exit 7).
+  std::signal(SIGXFSZ, SIG_IGN);
   reenact::pipeline::GlobalOptions global;
   reenact::pipeline::Run run;
   CLI::App app{"reenact: re-enact the behavior of a person in one video with the person of another video."};

@@ -11,6 +11,8 @@ extern "C" {
 #include <filesystem>
 #include <system_error>
 
+#include "io/atomic_file.h"
+
 namespace reenact::io::detail {
 
 void OutputFormatDeleter::operator()(AVFormatContext* c) const {
@@ -38,7 +40,8 @@ std::string av_error_string(int code) {
 
 int check_av(int ret, const char* doing, const std::string& path, ErrorCode code) {
   if (ret >= 0) return ret;
-  throw Error(code, std::string(doing) + " '" + path + "': " + av_error_string(ret));
+  const std::string room = code == ErrorCode::kOutput ? io::out_of_space(path) : "";
+  throw Error(code, std::string(doing) + " '" + path + "': " + av_error_string(ret) + (room.empty() ? "" : "; " + room));
 }
 
 InputFormatPtr open_input(const std::string& path) {

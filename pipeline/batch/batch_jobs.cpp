@@ -8,7 +8,6 @@
 #include <sstream>
 
 #include "io/error.h"
-#include "pipeline/transfer/tracked_video.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -216,13 +215,6 @@ std::vector<BatchJob> read_batch_csv(const std::string& csv_path, const std::str
     jobs.push_back(job);
   }
   return jobs;
-}
-
-std::string settings_hash(const BatchJob& job) {
-  std::string text = "reenact-batch-1";
-  for (const std::string& a : job.args) text += '\0' + a;
-  for (const std::string& f : job.inputs) text += '\0' + (fs::is_regular_file(f) ? file_hash(f) : std::string("missing"));
-  return text_hash(text);
 }
 
 }  // namespace reenact::pipeline

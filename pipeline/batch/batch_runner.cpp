@@ -229,7 +229,8 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const BatchRunOptions&
                            [&](const std::string& part) { std::ofstream(part) << r.hash; });
       record(*r.job, "done", 0, "", seconds);
       ++summary.done;
-    } else if (code == static_cast<int>(ErrorCode::kInterrupted) || (stopping && code > 128)) {
+    } else if (code == static_cast<int>(ErrorCode::kInterrupted) || code == static_cast<int>(ErrorCode::kTerminated) ||
+               (stopping && code > 128)) {
       record(*r.job, "interrupted", code, "stopped by the batch's interruption", seconds);
     } else {
       const std::string message = code == 0 ? "exited 0 without writing '" + r.job->output + "'" : failure_message(log, code);

@@ -15,6 +15,7 @@
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/process_settings.h"
+#include "pipeline/interrupt.h"
 #include "pipeline/progress.h"
 #include "pose/pose_config.h"
 #include "pose/pose_models.h"
@@ -75,7 +76,9 @@ int run_dataset(const DatasetCliOptions& o, const GlobalOptions& global) {
   std::unique_ptr<ProgressBar> bar;
   std::string current;
   appearance::DatasetProgress progress;
+  install_interrupt_handler();  // polled at every frame; the dataset is written only at the end
   progress.frame = [&](const std::string& video, int64_t done, int64_t total) {
+    throw_if_interrupted();
     if (video != current) {
       if (bar) bar->finish();
       current = video;

@@ -54,7 +54,7 @@ int run_batch_command(const BatchCliOptions& o, const GlobalOptions& global) {
               << "\n";
   spdlog::info("batch shard {}: {} jobs: {} done, {} skipped (already done), {} failed{} — per job: {}", shard.text(),
                s.selected, s.done, s.skipped, s.failed, s.interrupted ? ", interrupted" : "", status);
-  if (s.interrupted) throw Error(ErrorCode::kInterrupted, "batch interrupted; run it again to finish the remaining jobs");
+  if (s.interrupted) throw_interrupted("run the batch again to finish the remaining jobs");
   return s.failed > 0 ? kJobsFailedExitCode : 0;
 }
 

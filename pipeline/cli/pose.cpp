@@ -20,6 +20,7 @@
 #include "io/video_writer.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/file_output.h"
+#include "pipeline/interrupt.h"
 #include "pipeline/pose_overlay.h"
 #include "pipeline/process_settings.h"
 #include "pipeline/progress.h"
@@ -127,6 +128,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   const auto models = pose::PoseModels::load(o.models_dir.empty() ? pose::default_models_dir() : o.models_dir,
                                              pose::parse_landmark_model(o.model));
   pose::PoseTracker tracker(config.tracker, models);
+  install_interrupt_handler();  // polled at every frame: the overlay's .part is removed, nothing is written
   std::optional<io::VideoWriter> overlay;
   if (!o.overlay.empty()) {
     io::WriterOptions w;
@@ -140,6 +142,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<std::vector<uchar>> overlay_masks;  // PNG: the overlay is drawn after the whole-track side decision
   for (io::Frame f; (o.max_frames == 0 || reader.frames_read() < o.max_frames) && reader.read(f);) {
+    throw_if_interrupted();
     pose::FramePose p = tracker.process(f);
     if (overlay) {
       overlay_masks.emplace_back();
@@ -175,6 +178,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
     ProgressBar overlay_bar("overlay", n_frames(track), progress_wanted(global.quiet));
     io::Frame f;
     for (size_t t = 0; t < track.frames.size() && again.read(f); ++t) {
+      throw_if_interrupted();
       pose::FramePose& p = track.frames[t];
       if (!overlay_masks[t].empty()) p.mask = cv::imdecode(overlay_masks[t], cv::IMREAD_GRAYSCALE);
       overlay->write(draw_pose_overlay(f.bgr, p));

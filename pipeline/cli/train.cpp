@@ -17,6 +17,7 @@
 #include "pipeline/dataset_input.h"
 #include "pipeline/distributed.h"
 #include "pipeline/file_output.h"
+#include "pipeline/interrupt.h"
 #include "pipeline/loss_plot.h"
 #include "pipeline/progress.h"
 
@@ -75,6 +76,8 @@ void write_logs(const std::vector<EpochRecord>& h, bool flow, const TrainCliOpti
 behavior::TrainerCallbacks callbacks(ProgressBar& bar, bool flow, const TrainCliOptions& o) {
   behavior::TrainerCallbacks cb;
   cb.progress = [&bar](int64_t done, int64_t total) {
+    // Ctrl-C / SIGTERM: stop at this batch; the checkpoint of the last whole epoch stays for --resume.
+    if (interrupted()) throw_interrupted("the checkpoint of the last finished epoch is kept: continue with --resume");
     bar.set_total(total);
     bar.update(done);
   };
@@ -132,6 +135,7 @@ int run_train_behavior(TrainCliOptions o, const GlobalOptions& global) {
     settings.parallel.allreduce_sum = [g = group.get()](std::vector<torch::Tensor>& t) { g->allreduce_sum(t); };
   }
   const bool main_process = settings.parallel.is_main();
+  install_interrupt_handler();
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("train", 0, progress_wanted(global.quiet) && main_process);
   std::vector<EpochRecord> history;
@@ -160,6 +164,7 @@ int run_train_flow(TrainCliOptions o, const GlobalOptions& global) {
   const MotionDataset data = load_or_build_dataset(o.data, global.quiet);
   spdlog::info("training the flow ({} blocks, width {}, {} epochs) on posteriors of {} windows", model.options.flow.blocks,
                model.options.flow.hidden, model.options.flow.epochs, data.train_windows());
+  install_interrupt_handler();
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("flow", 0, progress_wanted(global.quiet));
   const std::string checkpoint = o.out + ".flow.ckpt";

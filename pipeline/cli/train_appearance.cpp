@@ -19,6 +19,7 @@
 #include "pipeline/cli/commands.h"
 #include "pipeline/distributed.h"
 #include "pipeline/file_output.h"
+#include "pipeline/interrupt.h"
 #include "pipeline/loss_plot.h"
 #include "pipeline/process_settings.h"
 #include "pipeline/progress.h"
@@ -114,6 +115,8 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
   s.checkpoint = o.out + ".ckpt";
   s.resume = o.resume;
   s.minutes = o.minutes;
+  install_interrupt_handler();  // Ctrl-C / SIGTERM: the trainer stops at the next step and checkpoints
+  s.stop_requested = [] { return interrupted(); };
   s.stop_after = o.stop_after;
   s.models_dir = o.models_dir.empty() ? pose::default_models_dir() : o.models_dir;
   ProgressBar bar("train", model.options.training.steps, progress_wanted(global.quiet) && main_process);
@@ -138,6 +141,9 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
     spdlog::info("rank {} of {}: {} all-reduces, {:.2f} s in them ({:.1f} % of {:.1f} s)", group->rank(),
                  group->world(), group->allreduce_calls(), group->allreduce_seconds(),
                  100 * group->allreduce_seconds() / seconds, seconds);
+  if (interrupted())
+    throw_interrupted("no model written; the checkpoint '" + s.checkpoint + "' (step " +
+                      std::to_string(result.model.steps_trained) + ") is kept: continue with --resume");
   if (!main_process) return 0;
   appearance::save_appearance_model(result.model, o.out);
   if (result.complete) {

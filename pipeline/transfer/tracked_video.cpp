@@ -26,7 +26,7 @@ namespace reenact::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr const char* kCacheFormat = "reenact-track-cache-2";  // 2: camera motion
+constexpr const char* kCacheFormat = "reenact-track-cache-3";  // 2: camera motion; 3: whole-track sides, up from the feet
 
 uint64_t fnv1a(const char* data, size_t n, uint64_t h = 1469598103934665603ull) {
   for (size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 1099511628211ull;

@@ -12,7 +12,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${REENACT_FUZZ_BUILD:-$root/build-fuzz}
 data=${REENACT_TEST_DATA:-$root/../shared/data}
 seconds=${FUZZ_SECONDS:-60}
-all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml config_yaml tfjs_model)
+all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml config_yaml tfjs_model batch_csv)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 if ! command -v clang++-16 > /dev/null; then
@@ -42,6 +42,11 @@ for m in "$data"/deepmimic_motions/humanoid3d_*.txt; do
   seed deepmimic "$(basename "$m")" "$m" "$data/deepmimic_motions/characters/humanoid3d.txt"
 done
 for f in "$root"/configs/motion/*.yaml; do seed dataset_yaml "$(basename "$f")" "$f"; done
+# Batch job lists: the documented columns, quoting, comments, a bad row.
+mkdir -p "$build/corpus/batch_csv"
+printf 'id,command,source,target,output,options\nwalk,transfer,a.mp4,b.mp4,,"--crf 20 --side-by-side"\n# note\n"q""x",pose,,,,\n' > "$build/corpus/batch_csv/seed_transfer"
+printf 'id,command,video,model,at,fps,seed\np1,pose,v.mp4,lite,,,\nr,appearance render,,,3,25,7\ns,sample,,,,,,\n' > "$build/corpus/batch_csv/seed_pose"
+printf 'id,command,poses,appearance,model,output\nr1,appearance render,p.npz,v.mp4:10,m.pt,r1.mp4\n' > "$build/corpus/batch_csv/seed_render"
 # Stage configs: the first byte picks the reader (0 pose, 1 behavior, 2 appearance).
 mkdir -p "$build/corpus/config_yaml"
 k=0
@@ -85,7 +90,7 @@ for proto in (2, 4):
 PY
 status=0
 mkdir -p "$build/findings"
-printf '| target | seconds | runs | corpus | findings |\n|---|---|---|---|---|\n' > "$build/fuzz_summary.md"
+printf '| target | seconds | seconds in all (ledger) | runs | corpus | findings |\n|---|---|---|---|---|---|\n' > "$build/fuzz_summary.md"
 for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   dict=$root/tests/fuzz/dict/$t.dict
@@ -99,7 +104,10 @@ for t in "${targets[@]}"; do
   rc=$?
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$build/findings/$t.log" | grep -o '[0-9]*$')
   n=$(ls "$build/findings/$t" | wc -l)
-  printf '| %s | %s | %s | %s | %s |\n' "$t" "$seconds" "${runs:-?}" "$(ls "$build/corpus/$t" | wc -l)" "$n" >> "$build/fuzz_summary.md"
+  # The ledger adds up the time each target was fuzzed on this machine (its corpus goes on from there).
+  printf '%s\t%s\t%s\t%s\n' "$(date -u +%FT%TZ)" "$t" "$seconds" "${runs:-0}" >> "$build/fuzz_ledger.tsv"
+  total=$(awk -F'\t' -v t="$t" '$2 == t { s += $3 } END { print s + 0 }' "$build/fuzz_ledger.tsv")
+  printf '| %s | %s | %s | %s | %s | %s |\n' "$t" "$seconds" "$total" "${runs:-?}" "$(ls "$build/corpus/$t" | wc -l)" "$n" >> "$build/fuzz_summary.md"
   if [ $rc -ne 0 ] || [ "$n" -gt 0 ]; then
     status=1
     echo "fuzz: $t found something (exit $rc): $build/findings/$t/ ; log $build/findings/$t.log" >&2

@@ -77,6 +77,7 @@ void run_pickle(const uint8_t*, size_t);
 void run_dataset_yaml(const uint8_t*, size_t);
 void run_tfjs_model(const uint8_t*, size_t);
 void run_config_yaml(const uint8_t*, size_t);
+void run_batch_csv(const uint8_t*, size_t);
 
 }  // namespace reenact::fuzz
 

@@ -7,6 +7,6 @@ gtest_discover_tests(test_io DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)
 # target's code in the normal build: a regression would throw something other than reenact::Error.
 file(GLOB REENACT_FUZZ_SOURCES ${CMAKE_SOURCE_DIR}/tests/fuzz/fuzz_*.cpp)
 add_executable(test_fuzz_regressions fuzz_regression_test.cpp ${REENACT_FUZZ_SOURCES})
-target_link_libraries(test_fuzz_regressions PRIVATE reenact_io reenact_pose reenact_behavior reenact_appearance GTest::gtest_main)
+target_link_libraries(test_fuzz_regressions PRIVATE reenact_io reenact_pose reenact_behavior reenact_appearance reenact_pipeline GTest::gtest_main)
 target_compile_definitions(test_fuzz_regressions PRIVATE REENACT_FUZZ_REPLAY REENACT_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 gtest_discover_tests(test_fuzz_regressions DISCOVERY_TIMEOUT 60 PROPERTIES LABELS io)

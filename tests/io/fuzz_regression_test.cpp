@@ -22,7 +22,7 @@ const std::map<std::string, std::function<void(const uint8_t*, size_t)>>& target
   static const std::map<std::string, std::function<void(const uint8_t*, size_t)>> t = {
       {"bvh", run_bvh},   {"asf_amc", run_asf_amc}, {"deepmimic", run_deepmimic},       {"npy", run_npy},
       {"npz", run_npz},   {"pickle", run_pickle},   {"dataset_yaml", run_dataset_yaml},
-      {"config_yaml", run_config_yaml}, {"tfjs_model", run_tfjs_model}};
+      {"config_yaml", run_config_yaml}, {"tfjs_model", run_tfjs_model}, {"batch_csv", run_batch_csv}};
   return t;
 }
 
