@@ -4,26 +4,17 @@
 #include <opencv2/imgcodecs.hpp>
 #include <vector>
 
+#include "io/atomic_file.h"
 #include "io/error.h"
 
 namespace reenact::pipeline {
 namespace fs = std::filesystem;
 namespace {
 
+// Every write and the close checked (an ofstream flushes at close, silently): a full disk is an
+// error naming the file, never a truncated file renamed into place.
 void write_bytes(const char* data, size_t size, const fs::path& path) {
-  const fs::path part = path.string() + ".part";
-  {
-    std::ofstream out(part, std::ios::binary);
-    out.write(data, static_cast<std::streamsize>(size));
-    if (!out) {
-      std::error_code ec;
-      fs::remove(part, ec);
-      throw Error(ErrorCode::kOutput, "cannot write '" + path.string() + "' (disk full or not writable?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(part, path, ec);
-  if (ec) throw Error(ErrorCode::kOutput, "cannot rename '" + part.string() + "': " + ec.message());
+  io::write_file_atomically(path.string(), std::string(data, size));
 }
 
 }  // namespace

@@ -91,6 +91,8 @@ std::vector<Case> cases() {
       {"pose: nobody in the video", "pose {D}/nobody.mp4 -o {O}/p.npz", 6, "{D}/nobody.mp4"},
       {"pose: 2x2 video", "pose {D}/tiny.mp4 -o {O}/p.npz", 6, "{D}/tiny.mp4"},
       {"pose: output folder missing", "pose {D}/good.mp4 -o {O}/no/such/p.npz", 7, "{O}/no/such"},
+      {"pose: disk full (ulimit -f 8)", "ULIMIT_F=8 pose {D}/good.mp4 -o {O}/p.npz --overlay {O}/o.mp4", 7, "disk is full"},
+      {"motion convert: disk full (ulimit -f 8)", "ULIMIT_F=8 motion convert {D}/walk.bvh -o {O}/w.npz", 7, "disk is full"},
       {"pose: output folder is a file", "pose {D}/good.mp4 -o {D}/a_file/p.npz", 7, "{D}/a_file"},
       {"pose: bad config value", "pose {D}/good.mp4 --config {D}/pose_bad.yaml -o {O}/p.npz", 4, "min_pose_score"},
       {"pose: config not YAML", "pose {D}/good.mp4 --config {D}/not_yaml.yaml -o {O}/p.npz", 4, "{D}/not_yaml.yaml"},
@@ -160,8 +162,10 @@ TEST(BadInputMatrix, EveryCaseFailsWithItsCodeAMessageAndNoOutput) {
     for (size_t at; (at = args.find("{S}")) != std::string::npos;) args.replace(at, 3, source);
     std::string env = "XDG_CACHE_HOME=" + shell_quote(f.dir.file("cache")) + " ";
     if (args.rfind("CACHE=a_file ", 0) == 0) args = args.substr(13), env = "XDG_CACHE_HOME=" + shell_quote(f.dir.file("a_file")) + "/sub ";
-    const auto r = test::run_command("cd " + shell_quote(f.d) + " && " + env + shell_quote(REENACT_BINARY) +
-                                     " -q --threads 1 " + args);
+    std::string limit;  // "ULIMIT_F=8 ...": a disk full after 4 kB per file (ulimit -f in sh's 512-byte blocks; unprivileged)
+    if (args.rfind("ULIMIT_F=8 ", 0) == 0) args = args.substr(11), limit = "ulimit -f 8 && ";
+    const auto r = test::run_command("(cd " + shell_quote(f.d) + " && " + limit + env + shell_quote(REENACT_BINARY) +
+                                     " -q --threads 1 " + args + ")");
     SCOPED_TRACE(c.what + ": reenact " + args);
     EXPECT_EQ(r.exit_code, c.code) << r.err;
     const std::string mention = expand(c.mention, f.d, o);

@@ -137,7 +137,7 @@ TEST(Signals, BatchStopsItsJobsAndExits143OnSigterm) {
   for (const auto& e : fs::recursive_directory_iterator(out)) EXPECT_NE(e.path().extension(), ".part") << e.path();
 }
 
-// ulimit -f 64: 64 kB per file. The overlay video, and a behavior model's checkpoint, outgrow it.
+// ulimit -f 64: 32 kB per file (sh counts 512-byte blocks). The overlay video, and a behavior model's checkpoint, outgrow it.
 TEST(DiskFull, WritersSayTheDiskIsFullAndLeaveNothing) {
   test::TempDir tmp;
   const std::string out = tmp.file("d.npz"), overlay = tmp.file("ov.mp4");
