@@ -55,7 +55,7 @@ struct ReenactCliOptions {
   double fit_minutes = 10, fps = 0;
   int crf = 18, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
-  bool no_cache = false, side_by_side = false, json = false, check_pose = false;
+  bool no_cache = false, side_by_side = false, json = false, check_pose = false, strict = false;
 };
 
 // Seconds per stage, in order.
@@ -103,6 +103,7 @@ TrackedVideo track(const ReenactCliOptions& o, const GlobalOptions& g, const std
   r.models_dir = o.models_dir;
   r.clean_plate = plate;
   r.use_cache = !o.no_cache;
+  r.strict = o.strict;
   r.what = what;
   const auto t0 = Clock::now();
   ProgressBar bar(what + " pose", io::probe_video(video).frame_count, progress_wanted(g.quiet));
@@ -596,6 +597,8 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("--base-appearance-model", o.base_appearance_model, "Model the fine-tuning starts from (default: the "
                                                                     "shipped one)");
   c->add_flag("--no-cache", o.no_cache, "Neither read nor write the cache ($XDG_CACHE_HOME/reenact)");
+  c->add_flag("--strict", o.strict, "A damaged source or target video (fewer frames than its header says, corrupt "
+                                    "packets) is an error (exit 3) instead of a warning");
   c->add_option("--fps", o.fps, "Output frame rate (default: the target's)")->check(CLI::PositiveNumber);
   c->add_option("--crf", o.crf, "x264 quality, 0 (lossless) .. 51")->capture_default_str()->check(CLI::Range(0, 51));
   c->add_option("--audio", o.audio, "Audio of the output: auto (the source's, if it has audio), source, target, none")

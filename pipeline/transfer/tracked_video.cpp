@@ -219,6 +219,15 @@ int64_t default_start_frame(const TrackedVideo& v) {
   return best;
 }
 
+namespace {
+
+[[noreturn]] void throw_damaged(const TrackingRequest& r, const std::string& video, const std::string& damage) {
+  throw Error(ErrorCode::kInput, "the " + r.what + " video '" + video + "': " + damage +
+                                     "; --strict refuses it (without --strict the frames that decode are used)");
+}
+
+}  // namespace
+
 TrackedVideo track_video(const std::string& video, const TrackingRequest& r, const FrameProgress& progress) {
   io::VideoReader reader(video);  // a missing or corrupt video fails here, before any model loads
   const std::string config_text = r.config_path.empty() ? "" : read_text(r.config_path);
@@ -230,7 +239,10 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
     npz_path = dir / (key + ".npz"), plate_path = dir / (key + ".plate.png"), camera_path = dir / (key + ".camera.npz");
     if (fs::exists(npz_path) && (!r.clean_plate || (fs::exists(plate_path) && fs::exists(camera_path)))) {
       try {
-        TrackedVideo v = from_track_npz(io::NpzArchive::read(npz_path.string()), video);
+        const io::NpzArchive cached = io::NpzArchive::read(npz_path.string());
+        if (r.strict && cached.has("video_damage"))  // the damage seen when it was tracked
+          throw_damaged(r, video, cached.get("video_damage").to_strings().at(0));
+        TrackedVideo v = from_track_npz(cached, video);
         if (r.clean_plate) {
           v.plate = cv::imread(plate_path.string(), cv::IMREAD_COLOR);
           if (v.plate.cols != v.width || v.plate.rows != v.height)
@@ -292,7 +304,11 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
     throw;
   }
   track.landmark_model = "blazepose-" + r.landmark_model;
-  const io::NpzArchive npz = pose::track_to_npz(track);
+  io::NpzArchive npz = pose::track_to_npz(track);
+  if (const io::ReadIntegrity integrity = reader.integrity(); integrity.damaged()) {
+    if (r.strict) throw_damaged(r, video, integrity.describe());
+    npz.set("video_damage", io::NpyArray::string(integrity.describe()));  // for a --strict run from the cache
+  }
   TrackedVideo v = from_track_npz(npz, video);
   v.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (r.clean_plate) {

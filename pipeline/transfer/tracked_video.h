@@ -37,6 +37,8 @@ struct TrackingRequest {
   bool clean_plate = false;         // also the background without the person (segmentation on)
   int plate_samples = 32;           // frames, evenly spread, the plate's median is taken over
   bool use_cache = true;
+  bool strict = false;              // a damaged video (fewer frames than its header says, corrupt
+                                    // packets) is Error(kInput); else its decodable frames are used
   std::string what = "video";       // "source" / "target", for messages
 };
 

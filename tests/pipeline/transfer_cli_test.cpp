@@ -379,6 +379,27 @@ TEST(TransferCli, MotionCaptureSourcesDriveTheTargetPerson) {
   EXPECT_NE(r.err.find("notes.txt"), std::string::npos) << r.err;
 }
 
+// A truncated target: --strict refuses it (exit 3, nothing written), also when its track comes from
+// the cache of a run without --strict, which used its decodable frames.
+TEST(TransferCli, StrictRefusesADamagedVideoAlsoFromTheCache) {
+  Clips c;
+  const std::string whole = c.dir.file("faststart.mp4"), cut = c.dir.file("cut.mp4");
+  test::ffmpeg("-i " + shell_quote(c.target) + " -c copy -movflags +faststart " + shell_quote(whole));
+  const auto size = fs::file_size(whole);
+  ASSERT_EQ(test::run_command("(head -c " + std::to_string(size * 2 / 3) + " " + shell_quote(whole) + " > " + shell_quote(cut) + ")").exit_code, 0);
+  const std::string model = " --appearance-model " + shell_quote(shipped_model());
+  auto r = c.run("transfer --strict " + shell_quote(c.source) + " " + shell_quote(cut) + model + " -o " + shell_quote(c.dir.file("s.mp4")));
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("cut.mp4"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--strict"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(c.dir.file("s.mp4")));
+  r = c.run("transfer " + shell_quote(c.source) + " " + shell_quote(cut) + model + " -o " + shell_quote(c.dir.file("w.mp4")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = c.run("transfer --strict " + shell_quote(c.source) + " " + shell_quote(cut) + model + " -o " + shell_quote(c.dir.file("s.mp4")));
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_FALSE(fs::exists(c.dir.file("s.mp4")));
+}
+
 TEST(TransferCli, CtrlCMidRunExits130AndLeavesNoPartialOutput) {
   Clips c;
   const std::string out = c.dir.file("o.mp4"), dbg = c.dir.file("dbg");

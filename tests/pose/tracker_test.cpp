@@ -161,6 +161,9 @@ TEST(PoseConfigFile, ShippedDefaultsEqualTheBuiltInOnes) {
   EXPECT_EQ(c.tracker.landmark_filter.beta, d.landmark_filter.beta);
   EXPECT_EQ(c.tracker.aux_filter.min_cutoff_hz, d.aux_filter.min_cutoff_hz);
   EXPECT_EQ(c.tracker.world_filter.min_cutoff_hz, d.world_filter.min_cutoff_hz);
+  EXPECT_EQ(c.tracker.keep_sides, d.keep_sides);
+  EXPECT_EQ(c.tracker.side_override_cost, d.side_override_cost);
+  EXPECT_EQ(c.tracker.side_jump_margin, d.side_jump_margin);
   EXPECT_EQ(c.lifting.horizontal_fov_deg, LiftOptions{}.horizontal_fov_deg);
 }
 
@@ -181,6 +184,7 @@ TEST(PoseConfigFile, BadKeysAndValuesNameTheField) {
   expect_error("tracker:\n  min_pose_score: 2\n", "min_pose_score");
   expect_error("lifting:\n  horizontal_fov_deg: 500\n", "horizontal_fov_deg");
   expect_error("trackr: {}\n", "trackr");
+  expect_error("tracker:\n  side_override_cost: 0\n", "side_override_cost");
 }
 
 }  // namespace
