@@ -64,6 +64,9 @@ std::vector<TrackedFrame> track_video(const std::string& path, const DatasetOpti
     out.push_back(std::move(tf));
     if (progress.frame) progress.frame(path, static_cast<int64_t>(out.size()), total);
   }
+  if (const io::ReadIntegrity integrity = reader.integrity(); options.strict && integrity.damaged())
+    throw Error(ErrorCode::kInput, "'" + path + "': " + integrity.describe() +
+                                       "; --strict refuses it (without --strict the frames that decode are used)");
   // Left/right over the whole video, then the smoothing (the stickman's colours follow the sides).
   pose::finish_track(poses, t);
   for (size_t i = 0; i < out.size(); ++i)

@@ -71,6 +71,7 @@ struct DatasetOptions {
   double gap_s = 1.0;              // dropped before the held-out part
   int min_train_frames = 20;       // fewer usable frames in a video is an error (kInput)
   int64_t max_frames = 0;          // per video, 0 = all
+  bool strict = false;             // a damaged video (truncated, corrupt packets) is Error(kInput)
   void validate() const;           // Error(kConfig)
 };
 

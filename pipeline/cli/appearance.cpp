@@ -31,6 +31,7 @@ struct DatasetCliOptions {
   int size = 128;
   double held_out = 0.15, gap_s = 1.0, margin = 1.3;
   int64_t max_frames = 0;
+  bool strict = false;
   bool json = false;
 };
 
@@ -68,6 +69,7 @@ int run_dataset(const DatasetCliOptions& o, const GlobalOptions& global) {
   d.gap_s = o.gap_s;
   d.crop.margin = o.margin;
   d.max_frames = o.max_frames;
+  d.strict = o.strict;
   d.validate();
   const pose::PoseConfig config = o.config.empty() ? pose::PoseConfig{} : pose::read_pose_config(o.config);
   fit_threads_to_load();
@@ -118,6 +120,8 @@ void add_appearance(CLI::App& app, const GlobalOptions& global, Run& run) {
   d->add_option("--model", o->model, "Landmark model: lite, full, heavy")->capture_default_str();
   d->add_option("--config", o->config, "Pose settings (YAML, configs/pose/default.yaml)");
   d->add_option("--max-frames", o->max_frames, "Per video, stop after this many frames (0 = all)");
+  d->add_flag("--strict", o->strict, "A damaged video (fewer frames than its header says, corrupt packets) is an "
+                                     "error (exit 3) instead of a warning");
   d->add_option("--models", o->models_dir, "Folder of the pose models (default: models/human-models/models)");
   d->add_flag("--json", o->json, "Print a JSON summary");
   d->footer("Example:\n  reenact appearance dataset ../shared/data/videos/romp_sample_video2_aerobics.mp4 --size 128 -o aerobics.npz");

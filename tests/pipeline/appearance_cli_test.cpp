@@ -164,6 +164,15 @@ TEST(AppearanceCli, BadInputsGiveExitCodesAndLeaveNothing) {
                        " --max-frames 15 -o " + shell_quote(tmp.file("x.npz")));
   EXPECT_EQ(few.exit_code, 3) << few.err;
   EXPECT_NE(few.err.find("training frames"), std::string::npos) << few.err;
+  // A damaged video: --strict refuses it (exit 3).
+  const std::string whole = tmp.file("faststart.mp4"), cut = tmp.file("cut.mp4");
+  test::ffmpeg("-i " + shell_quote(test::data_file("videos/romp_sample_video2_aerobics.mp4")) +
+               " -t 4 -vf scale=-2:240 -c:v libx264 -movflags +faststart " + shell_quote(whole));
+  ASSERT_EQ(test::run_command("(head -c " + std::to_string(fs::file_size(whole) * 2 / 3) + " " + shell_quote(whole) +
+                              " > " + shell_quote(cut) + ")").exit_code, 0);
+  const auto strict = run("appearance dataset --strict " + shell_quote(cut) + " -o " + shell_quote(tmp.file("x.npz")));
+  EXPECT_EQ(strict.exit_code, 3) << strict.err;
+  EXPECT_NE(strict.err.find("--strict"), std::string::npos) << strict.err;
   EXPECT_FALSE(fs::exists(tmp.file("x.npz")));
   EXPECT_FALSE(fs::exists(tmp.file("x.npz.part")));
   std::ofstream(tmp.file("junk.pt")) << "not a model";
