@@ -6,12 +6,14 @@
 // the decision is made offline over the whole track, not frame by frame. For each unbroken
 // stretch of the track, Viterbi chooses per frame whether the model's labels are swapped and
 // whether its depth is mirrored, minimising
-//   Σ_t limb_motion(t-1 → t, given both frames' choices) + override_cost · #overridden choices,
+//   Σ_t limb_motion(t-1 → t, given both frames' choices) + override_cost · #frames overridden,
 // where limb_motion is the mean movement of a group's landmarks between consecutive frames in
 // torso lengths, in the image and in 3D (world) alike, weighted by visibility and capped (one
 // wild hand cannot decide), summed over the trunk (face, shoulders, hips), the arms and the legs:
-// 16 states per frame (each group's labels, and the depth, which all share). No early decision rules the rest: a choice is overridden only where that
-// makes the whole stretch more continuous than trusting the model, and the model wins back
+// 16 states per frame (each group's labels, and the depth, which all share; one price per frame,
+// since the model's mirror interpretation is one mistake). No early decision rules the rest: a
+// choice is overridden only where that makes the whole stretch more continuous than trusting the
+// model, and the model wins back
 // wherever the evidence is even. (The earlier rule — swap when the hip and shoulder axes turn more
 // than 120° in one frame, relative to the last corrected frame — missed flips at oblique angles
 // and could lock a mirror in for the rest of the video.)
@@ -85,8 +87,8 @@ struct SideReport {
 };
 
 // The offline end of tracking: with options.keep_sides, the side and depth decision on every
-// frame's raw landmarks (applied to raw); then, with options.smoothing, the smoothing run again on raw into
-// landmarks (without smoothing, landmarks = raw). Frames without a pose are left alone.
+// frame's raw landmarks (applied to raw); then, with options.smoothing, the smoothing run again
+// on raw into landmarks (without smoothing, landmarks = raw). Frames without a pose are left alone.
 SideReport finish_track(std::vector<FramePose>& frames, const TrackerOptions& options);
 
 }  // namespace reenact::pose
