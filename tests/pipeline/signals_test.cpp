@@ -52,6 +52,14 @@ std::pair<int, double> interrupt(const std::vector<std::string>& args, const std
   return {WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status), seconds};
 }
 
+// A dataset config of the CMU subject 02 clips, as data.yaml in `tmp`.
+void write_cmu02_dataset(const test::TempDir& tmp) {
+  std::ofstream(tmp.file("data.yaml"))
+      << "data_root: " << test::data_dir().string() << "\ntest_fraction: 0.3\nsources:\n"
+      << "  - {name: amc02, path: cmu_mocap/asf_amc/02, extension: .amc, fps: 120, licence: CMU, labels: cmu_index,"
+         " split_by: clip}\n";
+}
+
 std::string read(const std::string& path) {
   std::ifstream in(path);
   return std::string((std::istreambuf_iterator<char>(in)), {});
@@ -75,10 +83,7 @@ TEST(Signals, PoseStopsAtTheNextFrameAndWritesNothing) {
 
 TEST(Signals, TrainBehaviorKeepsItsCheckpointAndResumes) {
   test::TempDir tmp;
-  std::ofstream(tmp.file("data.yaml"))
-      << "data_root: " << test::data_dir().string() << "\ntest_fraction: 0.3\nsources:\n"
-      << "  - {name: amc02, path: cmu_mocap/asf_amc/02, extension: .amc, fps: 120, licence: CMU, labels: cmu_index,"
-         " split_by: clip}\n";
+  write_cmu02_dataset(tmp);
   std::ofstream(tmp.file("tiny.yaml"))
       << "network: {latent_dim: 16, posture_hidden: [32], posture_frame_embed: 8}\n"
          "objective: {posture_steps: 2, dual_lr: 1.0e-3, info_budget_nats: 20}\n"
@@ -146,10 +151,7 @@ TEST(DiskFull, WritersSayTheDiskIsFullAndLeaveNothing) {
                                       " --max-frames 40 -o " + shell_quote(out) + " --overlay " + shell_quote(overlay) + ")");
   EXPECT_EQ(pose.exit_code, 7) << pose.err;
   EXPECT_NE(pose.err.find("disk is full"), std::string::npos) << pose.err;
-  std::ofstream(tmp.file("data.yaml"))
-      << "data_root: " << test::data_dir().string() << "\ntest_fraction: 0.3\nsources:\n"
-      << "  - {name: amc02, path: cmu_mocap/asf_amc/02, extension: .amc, fps: 120, licence: CMU, labels: cmu_index,"
-         " split_by: clip}\n";
+  write_cmu02_dataset(tmp);
   std::ofstream(tmp.file("tiny.yaml"))
       << "network: {latent_dim: 16, posture_hidden: [32], posture_frame_embed: 8}\n"
          "training: {epochs: 1, batch: 32, lr_decay_epochs: [], freeze_last_epochs: 0}\n";
