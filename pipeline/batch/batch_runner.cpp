@@ -91,9 +91,21 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& log, bool p
   for (const std::string& a : argv) c_argv.push_back(const_cast<char*>(a.c_str()));
   c_argv.push_back(nullptr);
   const pid_t parent = getpid();
+  // The child inherits the batch's interrupt handler until execv: a SIGTERM in that window would set a
+  // flag that execv then forgets, and the job would run to its end. So the stop signals are held back
+  // across fork, and the child takes the default action before it lets them in.
+  sigset_t stop_signals, before;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  sigprocmask(SIG_BLOCK, &stop_signals, &before);
   const pid_t pid = fork();
+  if (pid != 0) sigprocmask(SIG_SETMASK, &before, nullptr);
   if (pid < 0) throw Error(ErrorCode::kInternal, "fork failed");
   if (pid == 0) {
+    signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
+    sigprocmask(SIG_SETMASK, &before, nullptr);
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (getppid() != parent) _exit(137);
     const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
