@@ -95,6 +95,9 @@ void TrainingOptions::validate() const {
   require(lr_end_fraction >= 0 && lr_end_fraction <= 1, "training.lr_end_fraction", lr_end_fraction,
           "must be in [0, 1]");
   require(augment_color >= 0 && augment_color < 0.5, "training.augment_color", augment_color, "must be in [0, 0.5)");
+  require(augment_hue >= 0 && augment_hue <= 1, "training.augment_hue", augment_hue, "must be in [0, 1]");
+  require(augment_stretch >= 0 && augment_stretch <= 0.3, "training.augment_stretch", augment_stretch,
+          "must be in [0, 0.3]");
   require(checkpoint_every >= 1, "training.checkpoint_every", checkpoint_every, "must be >= 1");
   require(grid_every >= 0, "training.grid_every", grid_every, "must be >= 0");
   require(eval_every >= 0, "training.eval_every", eval_every, "must be >= 0");
@@ -163,6 +166,8 @@ AppearanceOptions parse_appearance_options(const std::string& yaml_text, const s
     c.read("lr_end_fraction", t.lr_end_fraction);
     c.read("augment_flip", t.augment_flip);
     c.read("augment_color", t.augment_color);
+    c.read("augment_hue", t.augment_hue);
+    c.read("augment_stretch", t.augment_stretch);
     c.read("checkpoint_every", t.checkpoint_every);
     c.read("grid_every", t.grid_every);
     c.read("eval_every", t.eval_every);
@@ -215,7 +220,8 @@ std::string to_yaml(const AppearanceOptions& o) {
     << "lr" << YAML::Value << t.lr << YAML::Key << "beta1" << YAML::Value << t.beta1 << YAML::Key << "beta2"
     << YAML::Value << t.beta2 << YAML::Key << "lr_end_fraction" << YAML::Value << t.lr_end_fraction << YAML::Key
     << "augment_flip" << YAML::Value << t.augment_flip << YAML::Key << "augment_color" << YAML::Value
-    << t.augment_color << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every << YAML::Key
+    << t.augment_color << YAML::Key << "augment_hue" << YAML::Value << t.augment_hue << YAML::Key << "augment_stretch"
+    << YAML::Value << t.augment_stretch << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every << YAML::Key
     << "grid_every" << YAML::Value << t.grid_every << YAML::Key << "eval_every" << YAML::Value << t.eval_every
     << YAML::Key << "seed" << YAML::Value << t.seed << YAML::EndMap;
   y << YAML::EndMap;

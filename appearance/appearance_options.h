@@ -70,6 +70,13 @@ struct TrainingOptions {
   double lr_end_fraction = 0.0;   // lr at the last step, as a fraction of lr (linear decay)
   bool augment_flip = true;       // mirror pairs left/right (stickman channels swapped with them)
   double augment_color = 0.05;    // ± brightness/contrast jitter shared by a pair (0 = none)
+  // Against an appearance code that carries nothing (with few people, the decoder can tell them
+  // apart by their stickmen and keep their looks in its weights): the share of pairs whose hues
+  // are turned by a random angle (the same for both frames, so only the code can tell the colours),
+  // and the most by which each frame's width and height are scaled, independently (so body
+  // proportions no longer name the person). 0 = off.
+  double augment_hue = 0;
+  double augment_stretch = 0;
   int checkpoint_every = 100;     // steps between checkpoints
   int grid_every = 250;           // steps between preview grids (0 = none)
   int eval_every = 250;           // steps between held-out L1 evaluations (0 = none)

@@ -113,6 +113,11 @@ struct SwapScores {
   int frames = 0;             // the pose person's held-out frames rendered
   double pose_error = 0;      // torso lengths of the pose person's joints (NaN when no keypoint was detected)
   double pose_missed = 0;     // fraction of the 12 shared keypoints
+  // Whose clothes the renders wear: the fraction of renders whose colours (colour_histogram inside
+  // the conditioning frame's mask) are nearer to the appearance person's training frames than to
+  // any other person's. Identity swaps work when this is near 1 for every pair; 0 for the pairs
+  // of two people means the renders wear the pose person's look.
+  double look_match = 0;
 };
 
 // Side of a grid cell: the crop size, at least this (small crops are enlarged, nearest neighbour,
@@ -167,6 +172,12 @@ std::pair<double, double> flicker_terms(const cv::Mat& pred_prev, const cv::Mat&
 // only pairs with frame[i] = frame[i − 1] + 1 count. NaN without such a pair.
 double flicker_ratio(const std::vector<cv::Mat>& pred, const std::vector<cv::Mat>& truth,
                      const std::vector<cv::Mat>& masks, const std::vector<int64_t>& frame);
+
+// Colours of a person: an 8x8x8 BGR histogram (sums to 1) of the pixels where `mask` (CV_8U) is
+// set, eroded by 2 px so the border with the background does not count; all zeros if none is left.
+cv::Mat colour_histogram(const cv::Mat& bgr, const cv::Mat& mask);
+// Total variation distance of two colour histograms: 0 (the same) .. 1 (no colour in common).
+double histogram_distance(const cv::Mat& a, const cv::Mat& b);
 
 // The joints aligned for retrieval: minus the pelvis (joint 0), divided by the torso length.
 std::array<Eigen::Vector2f, 17> aligned_pose(const BodyKeypoints& joints);

@@ -90,6 +90,25 @@ double mean_abs_difference(const cv::Mat& a, const cv::Mat& b, const cv::Mat& re
   return s.dot(cv::Scalar::all(1)) / (255.0 * n * a.channels());
 }
 
+cv::Mat colour_histogram(const cv::Mat& bgr, const cv::Mat& mask) {
+  if (bgr.type() != CV_8UC3 || mask.type() != CV_8U || bgr.size() != mask.size())
+    throw Error(ErrorCode::kInternal, "colour_histogram: needs a BGR image and a mask of its size");
+  cv::Mat inner;
+  cv::erode(mask, inner, cv::getStructuringElement(cv::MORPH_ELLIPSE, {5, 5}));
+  cv::Mat h = cv::Mat::zeros(1, 512, CV_64F);
+  double n = 0;
+  for (int y = 0; y < bgr.rows; ++y) {
+    const cv::Vec3b* p = bgr.ptr<cv::Vec3b>(y);
+    const uchar* m = inner.ptr<uchar>(y);
+    for (int x = 0; x < bgr.cols; ++x)
+      if (m[x]) h.at<double>(0, (p[x][0] >> 5) * 64 + (p[x][1] >> 5) * 8 + (p[x][2] >> 5)) += 1, n += 1;
+  }
+  if (n > 0) h /= n;
+  return h;
+}
+
+double histogram_distance(const cv::Mat& a, const cv::Mat& b) { return cv::norm(a, b, cv::NORM_L1) / 2; }
+
 double masked_l1(const cv::Mat& pred, const cv::Mat& truth, const cv::Mat& mask, int dilation_px) {
   cv::Mat region = mask > 0;
   if (dilation_px > 0)

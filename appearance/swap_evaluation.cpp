@@ -1,6 +1,7 @@
 // evaluate_swaps and its report (appearance/evaluation.h): the appearance of one person rendered in
 // the held-out poses of another, judged by MoveNet-thunder exactly as evaluate_appearance judges
-// its pose numbers (detail/eval_common.h), and the grid that shows it.
+// its pose numbers (detail/eval_common.h) and by whose colours the renders wear, and the grid that
+// shows it.
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
@@ -47,17 +48,35 @@ struct SwapScorer {
   const AppearanceEvalOptions& options;
   const AppearanceEvalProgress& progress;
   const Predict& render;
+  // Per plan: the mean colour histogram of its person's training frames, and the person.
+  std::vector<cv::Mat> looks;
+  std::vector<int> look_person;
   int64_t done = 0, total = 0;
+
+  // Index into looks of the person whose colours `render` (over the conditioning `mask`) is nearest to.
+  int nearest_look(const cv::Mat& render, const cv::Mat& mask) const {
+    const cv::Mat h = colour_histogram(render, mask);
+    int best = -1;
+    double best_d = 2;
+    for (size_t i = 0; i < looks.size(); ++i) {
+      const double d = histogram_distance(h, looks[i]);
+      if (d < best_d) best_d = d, best = static_cast<int>(i);
+    }
+    return best;
+  }
 
   // block: if not null, the renders at its `shown` positions are kept.
   SwapScores score(const PersonPlan& look, const PersonPlan& posed, GridBlock* block) {
     PoseAgreement sum;
+    int matched = 0;
     const size_t batch = static_cast<size_t>(options.render_batch);
     for (size_t i = 0; i < posed.held.size(); i += batch) {
       const std::vector<int> chunk(posed.held.begin() + i, posed.held.begin() + std::min(posed.held.size(), i + batch));
       const std::vector<cv::Mat> preds = render(look, chunk);
       for (size_t k = 0; k < chunk.size(); ++k) {
         accumulate(sum, judge_pose(movenet, preds.at(k), data.frames[chunk[k]].joints, options.min_keypoint_score));
+        const int nearest = nearest_look(preds[k], data.frames[chunk[k]].mask);
+        if (nearest >= 0 && look_person[static_cast<size_t>(nearest)] == look.person) ++matched;
         if (block && std::binary_search(block->shown.begin(), block->shown.end(), i + k))
           block->frames.push_back(chunk[k]), block->renders.push_back(preds[k]);
       }
@@ -70,6 +89,7 @@ struct SwapScorer {
     s.frames = static_cast<int>(posed.held.size());
     s.pose_error = detail::pose_error(sum);
     s.pose_missed = missed_rate(sum);
+    s.look_match = s.frames ? static_cast<double>(matched) / s.frames : 0;
     return s;
   }
 };
@@ -140,7 +160,15 @@ std::vector<SwapScores> evaluate_swaps(const std::shared_ptr<AppearanceModel>& m
   }
   Renderer renderer(model);
   const Predict render = render_with(data, renderer, options.render_batch);
-  SwapScorer scorer{data, movenet, options, progress, render, 0, frames * static_cast<int64_t>(plans.size())};
+  SwapScorer scorer{data, movenet, options, progress, render, {}, {}, 0, frames * static_cast<int64_t>(plans.size())};
+  for (const PersonPlan& p : plans) {
+    cv::Mat sum = cv::Mat::zeros(1, 512, CV_64F);
+    for (size_t k : evenly_spaced(p.train.size(), static_cast<int>(std::min<size_t>(p.train.size(), 64))))
+      sum += colour_histogram(data.frames[p.train[k]].image, data.frames[p.train[k]].mask);
+    const double total = cv::sum(sum)[0];
+    scorer.looks.push_back(total > 0 ? cv::Mat(sum / total) : sum);
+    scorer.look_person.push_back(p.person);
+  }
   std::vector<SwapScores> rows;
   std::vector<GridBlock> blocks;
   for (size_t a = 0; a < plans.size(); ++a) {
@@ -158,10 +186,11 @@ std::vector<SwapScores> evaluate_swaps(const std::shared_ptr<AppearanceModel>& m
 
 std::string to_markdown(const std::vector<SwapScores>& swaps) {
   std::ostringstream s;
-  s << "| appearance of | poses of | frames | pose error (torso) | missed |\n|---|---|---:|---:|---:|\n";
+  s << "| appearance of | poses of | frames | pose error (torso) | missed | look match |\n|---|---|---:|---:|---:|---:|\n";
   for (const SwapScores& r : swaps)
     s << "| " << r.appearance << " | " << (r.pose_person == r.appearance_person ? "(self) " : "") << r.pose << " | "
-      << r.frames << " | " << cell(r.pose_error, 3) << " | " << percent_cell(r.pose_missed) << " |\n";
+      << r.frames << " | " << cell(r.pose_error, 3) << " | " << percent_cell(r.pose_missed) << " | "
+      << percent_cell(r.look_match) << " |\n";
   return s.str();
 }
 
@@ -176,7 +205,7 @@ std::string swaps_json(const std::vector<SwapScores>& swaps) {
       << ", \"appearance_person\": " << r.appearance_person << ", \"pose\": " << json_string(r.pose)
       << ", \"pose_person\": " << r.pose_person << ", \"frames\": " << r.frames
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
-      << "}";
+      << ", \"look_match\": " << json_number(r.look_match) << "}";
   }
   s << "]";
   return s.str();

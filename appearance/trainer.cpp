@@ -280,6 +280,13 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         std::uniform_real_distribution<float> u(-t.augment_color, t.augment_color);
         a.gain = 1 + u(rng), a.offset = u(rng);
       }
+      if (t.augment_hue > 0 && std::uniform_real_distribution<double>(0, 1)(rng) < t.augment_hue)
+        a.hue_deg = std::uniform_real_distribution<float>(20, 340)(rng);
+      if (t.augment_stretch > 0) {
+        std::uniform_real_distribution<float> u(1 - t.augment_stretch, 1 + t.augment_stretch);
+        a.target_stretch = {u(rng), u(rng)};
+        a.appearance_stretch = {u(rng), u(rng)};
+      }
     }
     pairs = std::vector<std::pair<int, int>>(pairs.begin() + lo, pairs.begin() + hi);
     aug = std::vector<detail::Augment>(aug.begin() + lo, aug.begin() + hi);

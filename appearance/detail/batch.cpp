@@ -3,12 +3,47 @@
 #include <cmath>
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "appearance/appearance_model.h"
 #include "appearance/stickman.h"
 #include "io/error.h"
 
 namespace reenact::appearance::detail {
+namespace {
+
+// Scaled about the centre by (sx, sy); what comes in from outside the crop is black (no person),
+// as the crop itself pads beyond the video.
+cv::Mat stretched(const cv::Mat& image, const Eigen::Vector2f& s, int interpolation) {
+  const double c = image.cols / 2.0;
+  const cv::Matx23d m(s.x(), 0, c * (1 - s.x()), 0, s.y(), c * (1 - s.y()));
+  cv::Mat out;
+  cv::warpAffine(image, out, m, image.size(), interpolation, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  return out;
+}
+
+BodyKeypoints stretched(BodyKeypoints k, const Eigen::Vector2f& s, int size) {
+  const Eigen::Vector2f c(size / 2.0f, size / 2.0f);
+  for (Eigen::Vector2f& p : k.px) p = c + (p - c).cwiseProduct(s);
+  return k;
+}
+
+// Hue turned by `degrees` (OpenCV's 8-bit hue: 0..179 for 0..358°); saturation and value kept.
+cv::Mat hue_turned(const cv::Mat& bgr, float degrees) {
+  cv::Mat hsv;
+  cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV);
+  const int shift = static_cast<int>(std::lround(degrees / 2)) % 180;
+  const int add = shift < 0 ? shift + 180 : shift;
+  for (int y = 0; y < hsv.rows; ++y) {
+    cv::Vec3b* row = hsv.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < hsv.cols; ++x) row[x][0] = static_cast<uchar>((row[x][0] + add) % 180);
+  }
+  cv::Mat out;
+  cv::cvtColor(hsv, out, cv::COLOR_HSV2BGR);
+  return out;
+}
+
+}  // namespace
 
 PairSampler::PairSampler(const PersonDataset& data, double min_apart_s) : data_(data) {
   train_ = data.indices(false);
@@ -67,6 +102,15 @@ PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair
       ti = fi, tm = fm, ai = fa;
       tj = tj.mirrored(S), aj = aj.mirrored(S);
     }
+    if (g.target_stretch != Eigen::Vector2f(1, 1)) {
+      ti = stretched(ti, g.target_stretch, cv::INTER_LINEAR), tm = stretched(tm, g.target_stretch, cv::INTER_LINEAR);
+      tj = stretched(tj, g.target_stretch, S);
+    }
+    if (g.appearance_stretch != Eigen::Vector2f(1, 1)) {
+      ai = stretched(ai, g.appearance_stretch, cv::INTER_LINEAR);
+      aj = stretched(aj, g.appearance_stretch, S);
+    }
+    if (g.hue_deg != 0) ti = hue_turned(ti, g.hue_deg), ai = hue_turned(ai, g.hue_deg);
     if (g.gain != 1 || g.offset != 0) {
       cv::Mat ci, ca;
       ti.convertTo(ci, CV_8UC3, g.gain, g.offset * 255);

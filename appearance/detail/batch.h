@@ -4,6 +4,8 @@
 
 #include <torch/types.h>
 
+#include <Eigen/Core>
+
 #include <cstdint>
 #include <random>
 #include <vector>
@@ -39,10 +41,14 @@ class PairSampler {
 };
 
 // flip: mirror both frames (and their joints, labels swapped); color: (gain, offset) applied to
-// both images. Identity augmentation: flip false, gain 1, offset 0.
+// both images; hue: both images' hues turned by this many degrees; stretch: each frame (image,
+// mask, joints) scaled about the crop centre by its own (x, y) factors. Identity augmentation:
+// the defaults.
 struct Augment {
   bool flip = false;
   float gain = 1, offset = 0;
+  float hue_deg = 0;
+  Eigen::Vector2f target_stretch{1, 1}, appearance_stretch{1, 1};
 };
 PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair<int, int>>& pairs,
                           const std::vector<Augment>& augment, const StickmanOptions& stickman);

@@ -156,6 +156,42 @@ TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
   EXPECT_NEAR((b.target_joints[0][2 * kRWrist].item<float>() + 1) / 2 * 32, 31 - 108 / 4.0f, 1e-4);
 }
 
+// The generic.yaml augmentations: a stretch moves image, mask and joints alike (each frame by its
+// own factors), and a hue turn changes the colour but not its brightness — for both frames.
+TEST(PairBatch, StretchMovesImageMaskAndJointsTogetherAndHueTurnsBothFrames) {
+  PersonDataset d;
+  d.crop_size = 128;
+  d.videos = {{"v.mp4", 256, 256, 25}};
+  for (int i = 0; i < 2; ++i) {
+    PersonFrame f;
+    f.image = cv::Mat(128, 128, CV_8UC3, cv::Scalar(40, 40, 200));  // red (BGR)
+    f.mask = cv::Mat::zeros(128, 128, CV_8U);
+    f.mask(cv::Rect(48, 16, 32, 96)).setTo(255);  // columns 48..79
+    f.joints = t_pose();
+    d.frames.push_back(f);
+  }
+  detail::Augment a;
+  a.target_stretch = {1.25f, 1.0f}, a.appearance_stretch = {0.8f, 1.1f}, a.hue_deg = 120;
+  const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {a}, StickmanOptions{});
+  // Mask columns 48..79 about the centre 64, x 1.25: 44..84.
+  const torch::Tensor cols = b.target_mask[0][0].mean(0);
+  EXPECT_GT(cols[46].item<float>(), 0.3f);
+  EXPECT_NEAR(cols[42].item<float>(), 0.0f, 1e-6);
+  EXPECT_NEAR(cols[86].item<float>(), 0.0f, 1e-6);
+  // Joints: x' = 64 + 1.25 (x - 64); the appearance frame's by its own factors.
+  EXPECT_NEAR((b.target_joints[0][2 * kRWrist].item<float>() + 1) / 2 * 128, 64 + 1.25f * (20 - 64), 1e-3);
+  EXPECT_NEAR((b.target_joints[0][2 * kRAnkle + 1].item<float>() + 1) / 2 * 128, 110, 1e-3);
+  EXPECT_NEAR((b.appearance_joints[0][2 * kRWrist].item<float>() + 1) / 2 * 128, 64 + 0.8f * (20 - 64), 1e-3);
+  EXPECT_NEAR((b.appearance_joints[0][2 * kRAnkle + 1].item<float>() + 1) / 2 * 128, 64 + 1.1f * (110 - 64), 1e-3);
+  // The stickman is drawn from the stretched joints: its right wrist line reaches x = 9, not 20.
+  EXPECT_GT(b.target_stickman[0][0][40][10].item<float>(), 0.5f);
+  // Red turned by 120°: green in both frames (centre pixel, [-1, 1] RGB).
+  for (const torch::Tensor& img : {b.target, b.appearance}) {
+    const float r = img[0][0][64][64].item<float>(), g = img[0][1][64][64].item<float>();
+    EXPECT_GT(g, r + 0.5f);
+  }
+}
+
 TEST(Objective, KlOfKnownGaussiansAndDualStep) {
   Posterior q;
   q.mean = {torch::zeros({2, 3, 4, 4}), torch::ones({2, 3, 8, 8})};
@@ -221,7 +257,7 @@ TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
 }
 
 TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
-  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml"}) {
+  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "generic.yaml"}) {
     const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/" + name);
     EXPECT_EQ(to_yaml(parse_appearance_options(to_yaml(o), "round trip")), to_yaml(o)) << name;
   }
@@ -229,6 +265,17 @@ TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
   EXPECT_EQ(paper.network.resolution, 256);
   EXPECT_EQ(paper.network.scales(), 7);
   EXPECT_EQ(paper.training.batch, 12);
+  const AppearanceOptions generic =
+      read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/generic.yaml");
+  EXPECT_EQ(generic.training.augment_hue, 0.5);
+  EXPECT_EQ(generic.training.augment_stretch, 0.12);
+  EXPECT_EQ(paper.training.augment_hue, 0.0);
+  try {
+    parse_appearance_options("objective:\n  perceptual: none\ntraining:\n  augment_stretch: 0.5\n", "x.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("training.augment_stretch = 0.5"), std::string::npos) << e.what();
+  }
   try {
     parse_appearance_options("network:\n  resolution: 100\n", "x.yaml");
     FAIL();

@@ -97,6 +97,8 @@ TEST(EvalSwaps, ScoresEveryOrderedPairAndDrawsTheGrid) {
     // so nothing is detected (NaN error) and all 12 are missed.
     EXPECT_TRUE(std::isnan(r.pose_error)) << i << ": " << r.pose_error;
     EXPECT_EQ(r.pose_missed, 1.0) << i;
+    EXPECT_GE(r.look_match, 0.0) << i;
+    EXPECT_LE(r.look_match, 1.0) << i;
   }
   EXPECT_EQ(last_total, 4 * kMaxFrames);
   EXPECT_EQ(last_done, last_total);
@@ -136,6 +138,30 @@ TEST(EvalSwaps, ScoresEveryOrderedPairAndDrawsTheGrid) {
       EXPECT_LE(max_abs_difference(grid(render), enlarged(composite_over_grey(r.bgr, r.alpha), c)), 2) << a << " " << k;
     }
   }
+}
+
+// The look-match judge on the real frames: each woman's held-out frames (mint dress, navy dress)
+// wear colours nearer to her own training frames than to the other's.
+TEST(EvalSwaps, ColourHistogramsTellTheTwoWomenApart) {
+  const PersonDataset& data = two_persons();
+  std::vector<cv::Mat> look(2);
+  for (int p = 0; p < 2; ++p) {
+    look[p] = cv::Mat::zeros(1, 512, CV_64F);
+    for (int f : data.indices(false, p)) look[p] += colour_histogram(data.frames[f].image, data.frames[f].mask);
+    look[p] /= cv::sum(look[p])[0];
+  }
+  EXPECT_GT(histogram_distance(look[0], look[1]), 0.3);
+  for (int p = 0; p < 2; ++p)
+    for (int f : data.indices(true, p)) {
+      const cv::Mat h = colour_histogram(data.frames[f].image, data.frames[f].mask);
+      EXPECT_LT(histogram_distance(h, look[p]), histogram_distance(h, look[1 - p])) << p << " " << f;
+    }
+  // The metric itself: one colour vs another is 1 apart, an image against itself 0.
+  const cv::Mat red(16, 16, CV_8UC3, cv::Scalar(0, 0, 255)), blue(16, 16, CV_8UC3, cv::Scalar(255, 0, 0));
+  const cv::Mat all(16, 16, CV_8U, cv::Scalar(255));
+  EXPECT_DOUBLE_EQ(histogram_distance(colour_histogram(red, all), colour_histogram(blue, all)), 1.0);
+  EXPECT_DOUBLE_EQ(histogram_distance(colour_histogram(red, all), colour_histogram(red, all)), 0.0);
+  EXPECT_DOUBLE_EQ(cv::sum(colour_histogram(red, cv::Mat::zeros(16, 16, CV_8U)))[0], 0.0);
 }
 
 TEST(EvalSwaps, ModelOfAnotherResolutionIsModelError) {
