@@ -6,6 +6,7 @@
 // when the committed table differs, so the table cannot go stale (REENACT_UPDATE_DOCS=1 rewrites it).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -48,6 +49,19 @@ struct Fixtures {
     test::ffmpeg("-f lavfi -i sine=frequency=440:duration=1 " + shell_quote(dir.file("audio.m4a")));
     test::ffmpeg("-f lavfi -i testsrc=size=320x240:rate=25:duration=1 -c:v libx264 " + shell_quote(dir.file("nobody.mp4")));
     test::ffmpeg("-f lavfi -i color=c=gray:size=2x2:rate=25:duration=0.4 -c:v libx264 " + shell_quote(dir.file("tiny.mp4")));
+    test::ffmpeg("-f lavfi -i color=c=gray:size=16x16:rate=25:duration=0.4 -vf scale=1:1 -c:v libx264 -pix_fmt yuv444p " +
+                 shell_quote(dir.file("one_pixel.mp4")));
+    test::ffmpeg("-f lavfi -i testsrc=size=7680x4320:rate=25:duration=0.2 -c:v libx264 -preset ultrafast " +
+                 shell_quote(dir.file("8k.mp4")));
+    test::ffmpeg("-f lavfi -i testsrc=size=320x240:rate=25:duration=1 -frames:v 0 -c:v libx264 " +
+                 shell_quote(dir.file("zero_frames.mp4")));
+    {
+      // The container's header (ftyp and the start of what follows) overwritten with zeros.
+      std::ifstream in(dir.file("good.mp4"), std::ios::binary);
+      std::string bytes((std::istreambuf_iterator<char>(in)), {});
+      std::fill(bytes.begin(), bytes.begin() + 512, '\0');
+      std::ofstream(dir.file("bad_header.mp4"), std::ios::binary) << bytes;
+    }
     std::ofstream(dir.file("garbage.pt"), std::ios::binary) << std::string(4096, '\x5a');
     std::ofstream(dir.file("bad.bvh")) << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Xposition Yposition\n";
     std::ofstream(dir.file("nan.bvh")) << "HIERARCHY\nROOT Hips\n{\n OFFSET 0 0 0\n CHANNELS 6 Xposition Yposition "
@@ -90,6 +104,10 @@ std::vector<Case> cases() {
       {"pose: truncated mp4 (moov lost)", "pose {D}/truncated.mp4 -o {O}/p.npz", 3, "{D}/truncated.mp4"},
       {"pose: nobody in the video", "pose {D}/nobody.mp4 -o {O}/p.npz", 6, "{D}/nobody.mp4"},
       {"pose: 2x2 video", "pose {D}/tiny.mp4 -o {O}/p.npz", 6, "{D}/tiny.mp4"},
+      {"pose: 1x1 video", "pose {D}/one_pixel.mp4 -o {O}/p.npz", 6, "{D}/one_pixel.mp4"},
+      {"pose: 8K video (7680x4320), nobody in it", "pose {D}/8k.mp4 -o {O}/p.npz", 6, "{D}/8k.mp4"},
+      {"pose: mp4 without a frame", "pose {D}/zero_frames.mp4 -o {O}/p.npz", 3, "{D}/zero_frames.mp4"},
+      {"pose: container header overwritten", "pose {D}/bad_header.mp4 -o {O}/p.npz", 3, "{D}/bad_header.mp4"},
       {"pose: output folder missing", "pose {D}/good.mp4 -o {O}/no/such/p.npz", 7, "{O}/no/such"},
       {"pose: disk full (ulimit -f 8)", "ULIMIT_F=8 pose {D}/good.mp4 -o {O}/p.npz --overlay {O}/o.mp4", 7, "disk is full"},
       {"motion convert: disk full (ulimit -f 8)", "ULIMIT_F=8 motion convert {D}/walk.bvh -o {O}/w.npz", 7, "disk is full"},
