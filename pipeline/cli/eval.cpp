@@ -127,7 +127,7 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
                                                      "(network.appearance_branch: false)")
       ->check(CLI::ExistingFile);
   a->add_flag("--swaps", o->swaps, "Also render each person's appearance in every person's held-out poses and "
-                                   "score the poses (a second table; JSON key \"swaps\")");
+                                   "score the poses and whose colours the renders wear (a second table; JSON key \"swaps\")");
   a->add_option("--swap-grid", o->swap_grid, "Write a PNG of each appearance in another person's poses, under "
                                              "that person's real crops (implies --swaps)");
   a->add_flag("--json", o->json, "Print one JSON object instead of the table");

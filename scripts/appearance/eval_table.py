@@ -30,6 +30,12 @@ def main(paths):
         for row in data["rows"]:
             cells = [cell(row.get(k), fmt) for k, _, fmt in COLUMNS]
             print(f"| {row['method']} | {row['frames']} | " + " | ".join(cells) + " |")
+        if data.get("swaps"):
+            # Identity swaps: look of one person, poses of another (look match: renders wearing the look's colours).
+            print("\n| look of | poses of | frames | pose error (torso) | missed kp | look match |\n|---|---|---|---|---|---|")
+            for r in data["swaps"]:
+                print(f"| {r['appearance']} | {r['pose']} | {r['frames']} | {cell(r.get('pose_error'), '{:.3f}')} | "
+                      f"{cell(r.get('pose_missed'), '{:.1%}')} | {cell(r.get('look_match'), '{:.0%}')} |")
 
 
 if __name__ == "__main__":
