@@ -48,8 +48,8 @@ training:
   lr_end_fraction: 0.0   # ... to this fraction of lr at the last step (official: 0)
   augment_flip: true     # mirror pairs (joints relabelled), not in the official code
   augment_color: 0.0     # ± brightness/contrast jitter shared by a pair (0 = none)
-  augment_hue: 0         # share of pairs with both hues turned by one random angle (0 = none; generic.yaml)
-  augment_stretch: 0     # most by which each frame's width and height are scaled, apart (0 = none; generic.yaml)
+  augment_hue: 0         # share of pairs with both hues turned by one random angle (0 = none; hue_stretch.yaml)
+  augment_stretch: 0     # most by which each frame's width and height are scaled, apart (0 = none; hue_stretch.yaml)
   checkpoint_every: 500  # steps between checkpoints (<out>.ckpt)
   grid_every: 1000       # steps between preview grids (<out stem>.grid.png)
   eval_every: 1000       # steps between held-out L1 evaluations (logged in the CSV)

@@ -6,9 +6,9 @@
 #   l1_only   configs/appearance/l1_only.yaml (the perceptual-term ablation)
 #   finetune  cpu.yaml from the generic model (--init)
 # The generic model is trained on every other shared video (not the targets) with GENERIC_CONFIG
-# (default configs/appearance/generic.yaml: cpu.yaml with the hue and stretch augmentation that make
-# the appearance code carry the look) for GENERIC_STEPS steps, in sittings of SITTING_MIN minutes
-# (resumed across sessions). Then every model is scored on
+# (default configs/appearance/cpu.yaml; hue_stretch.yaml is the augmentation tried against failed
+# identity swaps, README) for GENERIC_STEPS steps, in sittings of SITTING_MIN minutes (resumed
+# across sessions). Then every model is scored on
 # its person's held-out frames with the nearest-neighbour baseline, and the tables are printed.
 # A killed run continues when the script is run again, with the rest of its budget. Finally the
 # identity swaps: the generic model with each UBC-Fashion model's appearance in the other's poses.
@@ -29,7 +29,7 @@ OTHERS=${OTHERS:-"$V/sports2d_demo5_dumbbell_lateral_raise.mp4 $V/ubc_fashion $V
 BUDGET_MIN=${BUDGET_MIN:-60}
 FINETUNE_MIN=${FINETUNE_MIN:-$BUDGET_MIN}
 GENERIC_STEPS=${GENERIC_STEPS:-6000}
-GENERIC_CONFIG=${GENERIC_CONFIG:-configs/appearance/generic.yaml}
+GENERIC_CONFIG=${GENERIC_CONFIG:-configs/appearance/cpu.yaml}
 SITTING_MIN=${SITTING_MIN:-60}
 STEPS_PER_MIN=${STEPS_PER_MIN:-22}
 RUNS=${RUNS:-"scratch unet l1_only finetune"}

@@ -156,7 +156,7 @@ TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
   EXPECT_NEAR((b.target_joints[0][2 * kRWrist].item<float>() + 1) / 2 * 32, 31 - 108 / 4.0f, 1e-4);
 }
 
-// The generic.yaml augmentations: a stretch moves image, mask and joints alike (each frame by its
+// The hue_stretch.yaml augmentations: a stretch moves image, mask and joints alike (each frame by its
 // own factors), and a hue turn changes the colour but not its brightness — for both frames.
 TEST(PairBatch, StretchMovesImageMaskAndJointsTogetherAndHueTurnsBothFrames) {
   PersonDataset d;
@@ -257,7 +257,7 @@ TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
 }
 
 TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
-  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "generic.yaml"}) {
+  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "hue_stretch.yaml"}) {
     const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/" + name);
     EXPECT_EQ(to_yaml(parse_appearance_options(to_yaml(o), "round trip")), to_yaml(o)) << name;
   }
@@ -265,10 +265,10 @@ TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
   EXPECT_EQ(paper.network.resolution, 256);
   EXPECT_EQ(paper.network.scales(), 7);
   EXPECT_EQ(paper.training.batch, 12);
-  const AppearanceOptions generic =
-      read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/generic.yaml");
-  EXPECT_EQ(generic.training.augment_hue, 0.5);
-  EXPECT_EQ(generic.training.augment_stretch, 0.12);
+  const AppearanceOptions augmented =
+      read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/hue_stretch.yaml");
+  EXPECT_EQ(augmented.training.augment_hue, 0.5);
+  EXPECT_EQ(augmented.training.augment_stretch, 0.12);
   EXPECT_EQ(paper.training.augment_hue, 0.0);
   try {
     parse_appearance_options("objective:\n  perceptual: none\ntraining:\n  augment_stretch: 0.5\n", "x.yaml");

@@ -1,13 +1,16 @@
-# The generic (several-person) pre-training: cpu.yaml plus two augmentations that make the
-# appearance code carry the look (configs/appearance/paper.yaml documents every key).
-# Why: trained on five people with cpu.yaml, the model told them apart by their stickmen (body
-# proportions, how each moves) and kept their looks in its weights — a swap (look of A, poses of
-# B) wore B's clothes, and the KL stayed far below the budget. Here
+# An experiment against failed identity swaps (README, "Identity swaps"): cpu.yaml plus two
+# augmentations meant to make the appearance code carry the look (configs/appearance/paper.yaml
+# documents every key). Trained on five people with cpu.yaml, the model told them apart by their
+# stickmen and kept their looks in its weights — a swap (look of A, poses of B) wore B's clothes.
 #   augment_hue 0.5: half of the pairs have both frames' hues turned by one random angle (20–340°),
 #     so the colours of the truth can only be read from the appearance image;
 #   augment_stretch 0.12: each frame's width and height are scaled by their own factors in
-#     [0.88, 1.12] (image, mask and joints alike), so the proportions of a stickman no longer name
-#     its person.
+#     [0.88, 1.12] (image, mask and joints alike), so the proportions of a stickman name its person
+#     less well.
+# Measured (55 min on the five other shared videos, like the cpu.yaml generic model): the swaps
+# still wear the pose person's clothes (look match 0 %) — the code learnt to carry the hue turn
+# relative to the look the decoder recognises from the stickman — and the held-out L1 fell more
+# slowly. Not used by default; kept so the result can be reproduced.
 # Everything else is cpu.yaml's.
 
 stickman:
