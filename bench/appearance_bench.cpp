@@ -176,7 +176,7 @@ nlohmann::json run_python(const std::string& entry, const Settings& s) {
   const appearance::NetworkOptions& n = o.network;
   std::ostringstream cmd;
   cmd.precision(17);
-  cmd << "MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 /usr/bin/python3 '"
+  cmd << "MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0 /usr/bin/python3 '"
       << (kRoot / "scripts/bench/appearance_step.py").string() << "' --resolution " << n.resolution
       << " --min-resolution " << n.min_resolution << " --base-channels " << n.base_channels << " --max-channels "
       << n.max_channels << " --blocks-per-scale " << n.blocks_per_scale << " --latent-scales " << n.latent_scales
@@ -265,7 +265,7 @@ int run_all(const Settings& s) {
             << " warm-up; each side and config in its own process, run one after the other; peak RSS = ru_maxrss "
                "after the steps. BLAS: "
             << ours.front().value("blas", std::string("?")) << "; PyTorch " << torch_version
-            << " (/usr/bin/python3) with MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824. "
+            << " (/usr/bin/python3) with MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0. "
                "GMAC: convolutions only, from the PyTorch mirror's hooks.\n";
   if (!all_same)
     std::cout << "\n**PARAMETER MISMATCH**: reenact's VUNet and scripts/bench/appearance_step.py differ; the timings "
@@ -286,6 +286,7 @@ std::vector<std::string> split(const std::string& list) {
 int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // reenact's process settings (pipeline/process_settings.cpp)
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_MMAP_MAX, 0);
   Settings s;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];

@@ -93,7 +93,7 @@ nlohmann::json run_python(const behavior::BehaviorOptions& o, const Settings& s,
   std::ostringstream cmd;
   cmd.precision(17);
   const behavior::ObjectiveOptions& ob = o.objective;
-  cmd << "MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 /usr/bin/python3 '"
+  cmd << "MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0 /usr/bin/python3 '"
       << (kRoot / "scripts/bench/behavior_step.py").string() << "' --pose-dim " << o.network.pose_dim << " --latent "
       << o.network.latent_dim << " --seq-len " << o.network.seq_len << " --posture-hidden "
       << join(o.network.posture_hidden) << " --embed " << o.network.posture_frame_embed << " --batch "
@@ -177,7 +177,7 @@ void bench_train(const Settings& s) {
             << s.threads << " threads, median of " << s.repeats << " iterations after " << s.warmup
             << " warm-up, best of " << s.rounds << " alternating rounds; PyTorch "
             << (py.is_object() ? py.value("torch", std::string("?")) : std::string("n/a"))
-            << " (/usr/bin/python3) with MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824\n\n";
+            << " (/usr/bin/python3) with MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0\n\n";
 }
 
 PoseSequence first_frames(const PoseSequence& seq, int64_t n) {
@@ -250,6 +250,7 @@ void bench_transfer(const Settings& s) {
 int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // reenact's process settings (pipeline/process_settings.cpp)
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_MMAP_MAX, 0);
   Settings s;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];

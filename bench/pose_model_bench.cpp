@@ -93,6 +93,7 @@ nlohmann::json run_wasm(int warmup, int repeats, int threads) {
 int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 32 << 20);  // keep activation buffers: page faults cost 2-3x here
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  mallopt(M_MMAP_MAX, 0);
   int repeats = 30, warmup = 5, threads = 2;
   bool wasm = true;
   for (int i = 1; i < argc; ++i) {

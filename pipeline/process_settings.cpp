@@ -31,6 +31,9 @@ int apply_process_settings(int threads) {
   // 32 MB: tensors and frames below that come from the heap and are reused, not re-faulted.
   mallopt(M_MMAP_THRESHOLD, 32 << 20);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // And the bigger ones too: a 256² conv-net step's activations are above any threshold and were
+  // page-faulted in afresh every step (bench/appearance_bench: 39 s -> 9.4 s per step, peak RSS +25 %).
+  mallopt(M_MMAP_MAX, 0);
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(threads);  // torch's default here is 1
   cv::setNumThreads(threads);

@@ -3,7 +3,8 @@
 
 namespace reenact::pipeline {
 
-// Keeps freed heap memory instead of returning it to the OS (page faults on fresh buffers cost
+// Keeps freed heap memory instead of returning it to the OS, and takes big buffers from the heap
+// too, never from fresh mmaps (page faults on fresh buffers cost
 // up to 100x a reuse on these VMs), sets torch's and OpenCV's thread counts (threads <= 0: all
 // cores) and logs which BLAS libtorch got. Returns the thread count applied.
 int apply_process_settings(int threads);

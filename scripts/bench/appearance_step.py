@@ -15,7 +15,7 @@
 # appearance/trainer.cpp forms it) + BCE of alpha + kl_weight * KL, backward, Adam. No perceptual
 # term and no keypoint regressor.
 #
-#   MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 /usr/bin/python3 \
+#   MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0 /usr/bin/python3 \
 #     scripts/bench/appearance_step.py [--resolution 128] [--batch 8] [--threads 2] [--repeats 5]
 #     [--warmup 1] [--render-repeats 20] [--profile]
 # --profile prints torch.profiler's op table of one step on stderr (where the time goes).

@@ -7,7 +7,7 @@
 # `posture_steps` Adam steps of psi on mu.detach(), then 2.5 MSE + g_KL KL - g_C sum min(L_psi, c),
 # Adam on encoder + decoder only, psi's gradients zeroed, the dual step.
 #
-#   MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 /usr/bin/python3 \
+#   MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0 /usr/bin/python3 \
 #     scripts/bench/behavior_step.py [--latent 1024] [--repeats 10] [--warmup 3] [--threads 2]
 #     [--infer-latents 1024,256] [--infer-threads 1,2] [--infer-repeats 20] [--profile]
 # --profile prints torch.profiler's op table of one iteration on stderr (where the time goes).
