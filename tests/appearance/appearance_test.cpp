@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <functional>
 
 #include <opencv2/imgproc.hpp>
 
@@ -129,20 +130,30 @@ TEST(PersonCrop, BoxCoversThePoseAndSmoothingFillsGaps) {
   EXPECT_NEAR(smoothed[0].cx, 0, 1e-9);
 }
 
-TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
+// Two frames of one person in `size` px crops: images from `image()`, a copy of `mask`, the T-pose.
+PersonDataset two_frames(int size, const std::function<cv::Mat()>& image, const cv::Mat& mask) {
   PersonDataset d;
-  d.crop_size = 32;
-  d.videos = {{"v.mp4", 64, 64, 25}};
+  d.crop_size = size;
+  d.videos = {{"v.mp4", 2 * size, 2 * size, 25}};
   for (int i = 0; i < 2; ++i) {
     PersonFrame f;
-    f.image = cv::Mat(32, 32, CV_8UC3);
-    cv::randu(f.image, 0, 255);
-    f.mask = cv::Mat::zeros(32, 32, CV_8U);
-    f.mask.colRange(0, 8).setTo(255);
+    f.image = image();
+    f.mask = mask.clone();
     f.joints = t_pose();
-    for (auto& p : f.joints.px) p /= 4;
+    for (auto& p : f.joints.px) p *= size / 128.0f;
     d.frames.push_back(f);
   }
+  return d;
+}
+
+TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
+  cv::Mat mask = cv::Mat::zeros(32, 32, CV_8U);
+  mask.colRange(0, 8).setTo(255);
+  PersonDataset d = two_frames(32, [] {
+    cv::Mat m(32, 32, CV_8UC3);
+    cv::randu(m, 0, 255);
+    return m;
+  }, mask);
   const cv::Mat before = d.frames[0].image.clone();
   detail::Augment flip;
   flip.flip = true, flip.gain = 1.1f;
@@ -157,19 +168,11 @@ TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
 }
 
 // The hue_stretch.yaml augmentations: a stretch moves image, mask and joints alike (each frame by its
-// own factors), and a hue turn changes the colour but not its brightness — for both frames.
+// own factors), and a hue turn changes the colour of both frames.
 TEST(PairBatch, StretchMovesImageMaskAndJointsTogetherAndHueTurnsBothFrames) {
-  PersonDataset d;
-  d.crop_size = 128;
-  d.videos = {{"v.mp4", 256, 256, 25}};
-  for (int i = 0; i < 2; ++i) {
-    PersonFrame f;
-    f.image = cv::Mat(128, 128, CV_8UC3, cv::Scalar(40, 40, 200));  // red (BGR)
-    f.mask = cv::Mat::zeros(128, 128, CV_8U);
-    f.mask(cv::Rect(48, 16, 32, 96)).setTo(255);  // columns 48..79
-    f.joints = t_pose();
-    d.frames.push_back(f);
-  }
+  cv::Mat mask = cv::Mat::zeros(128, 128, CV_8U);
+  mask(cv::Rect(48, 16, 32, 96)).setTo(255);  // columns 48..79
+  const PersonDataset d = two_frames(128, [] { return cv::Mat(128, 128, CV_8UC3, cv::Scalar(40, 40, 200)); }, mask);  // red (BGR)
   detail::Augment a;
   a.target_stretch = {1.25f, 1.0f}, a.appearance_stretch = {0.8f, 1.1f}, a.hue_deg = 120;
   const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {a}, StickmanOptions{});
