@@ -243,7 +243,7 @@ std::vector<AppearanceScores> evaluate_appearance(const std::vector<EvaluatedMod
   Scorer scorer{data, plans, movenet, options, progress, 0, frames * static_cast<int64_t>(models.size() + 2)};
   std::vector<AppearanceScores> rows;
   for (const EvaluatedModel& m : models) {
-    Renderer renderer(m.model);
+    Renderer renderer(m.model, options.precision);
     rows.push_back(scorer.score(m.method, true, render_with(data, renderer, options.render_batch)));
   }
   rows.push_back(scorer.score("nearest neighbour", true, nearest_neighbour(data)));
@@ -271,7 +271,7 @@ std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceE
   s << "{\"options\": {\"max_frames_per_person\": " << o.max_frames_per_person
     << ", \"mask_dilation_px\": " << o.mask_dilation_px << ", \"min_keypoint_score\": " << json_number(o.min_keypoint_score)
     << ", \"pose_detector\": \"movenet-thunder\", \"ssim\": \"gaussian 11x11 sigma 1.5, mean over BGR channels\""
-    << ", \"composite_grey\": 128}, \"rows\": [";
+    << ", \"composite_grey\": 128, \"precision\": \"" << render_precision_name(o.precision) << "\"}, \"rows\": [";
   for (size_t i = 0; i < rows.size(); ++i) {
     const AppearanceScores& r = rows[i];
     s << (i ? ", " : "") << "{\"method\": " << json_string(r.method) << ", \"frames\": " << r.frames

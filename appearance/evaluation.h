@@ -56,6 +56,7 @@
 #include <opencv2/core/mat.hpp>
 
 #include "appearance/person_dataset.h"
+#include "appearance/renderer.h"
 #include "appearance/stickman.h"
 
 namespace reenact::appearance {
@@ -70,6 +71,8 @@ struct AppearanceEvalOptions {
                                     // (the person's outline is uncertain by a few pixels in the mask)
   double min_keypoint_score = 0.3;  // MoveNet keypoints below this count as missed (MoveNet's demo threshold)
   int render_batch = 8;             // poses per decoder pass
+  // float32 by default, so the numbers are the same on every CPU (bf16 shifts them in the 3rd digit)
+  RenderPrecision precision = RenderPrecision::kFloat32;
   void validate() const;            // Error(kConfig) naming field and value
 };
 

@@ -1,5 +1,6 @@
 #include "appearance/renderer.h"
 
+#include <cpuid.h>
 #include <torch/torch.h>
 
 #include "appearance/appearance_model.h"
@@ -7,12 +8,51 @@
 
 namespace reenact::appearance {
 
+RenderPrecision parse_render_precision(const std::string& name) {
+  if (name == "auto") return RenderPrecision::kAuto;
+  if (name == "fp32") return RenderPrecision::kFloat32;
+  if (name == "bf16") return RenderPrecision::kBFloat16;
+  throw Error(ErrorCode::kInput, "render precision '" + name + "': use auto, fp32 or bf16");
+}
+
+std::string render_precision_name(RenderPrecision p) {
+  switch (p) {
+    case RenderPrecision::kFloat32: return "fp32";
+    case RenderPrecision::kBFloat16: return "bf16";
+    default: return "auto";
+  }
+}
+
+bool cpu_has_native_bf16() {
+#if defined(__x86_64__) || defined(__i386__)
+  unsigned a = 0, b = 0, c = 0, d = 0;
+  if (__get_cpuid_max(0, nullptr) < 7) return false;
+  __cpuid_count(7, 0, a, b, c, d);
+  const bool amx_bf16 = d & (1u << 22);
+  const unsigned max_sub = a;
+  bool avx512_bf16 = false;
+  if (max_sub >= 1) {
+    __cpuid_count(7, 1, a, b, c, d);
+    avx512_bf16 = a & (1u << 5);
+  }
+  return avx512_bf16 || amx_bf16;
+#else
+  return false;  // aarch64 bf16 goes through other oneDNN paths; not measured here
+#endif
+}
+
 struct Renderer::Code {
   std::vector<torch::Tensor> z;  // [1, C_k, r_k, r_k], coarsest first
+  VUNet bf16{nullptr};           // the bf16 copy of the decoder's network, for RenderPrecision::kBFloat16
 };
 
-Renderer::Renderer(std::shared_ptr<AppearanceModel> model) : model_(std::move(model)), code_(std::make_unique<Code>()) {
+Renderer::Renderer(std::shared_ptr<AppearanceModel> model, RenderPrecision precision)
+    : model_(std::move(model)), code_(std::make_unique<Code>()),
+      precision_(precision != RenderPrecision::kAuto ? precision
+                 : cpu_has_native_bf16()             ? RenderPrecision::kBFloat16
+                                                     : RenderPrecision::kFloat32) {
   model_->eval();
+  if (precision_ == RenderPrecision::kBFloat16) code_->bf16 = bf16_copy(*model_->net);
 }
 Renderer::~Renderer() = default;
 int Renderer::resolution() const { return model_->resolution(); }
@@ -35,6 +75,7 @@ std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& pos
   const bool branch = model_->options.network.appearance_branch;
   if (branch && code_->z.empty()) throw Error(ErrorCode::kInternal, "Renderer::render before set_appearance");
   c10::InferenceMode inference;  // no autograd bookkeeping at all (NoGradGuard still tracks versions)
+  const bool bf16 = precision_ == RenderPrecision::kBFloat16;
   std::vector<RenderedCrop> out;
   for (size_t i = 0; i < poses.size(); i += batch) {
     const size_t n = std::min(poses.size() - i, static_cast<size_t>(batch));
@@ -42,7 +83,8 @@ std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& pos
     for (size_t k = 0; k < n; ++k) sticks.push_back(draw_stickman(poses[i + k], resolution(), model_->options.stickman));
     std::vector<torch::Tensor> z;
     for (const torch::Tensor& c : code_->z) z.push_back(c.expand({static_cast<int64_t>(n), -1, -1, -1}));
-    const torch::Tensor y = model_->net->decode(stickman_tensor(sticks), z);
+    const torch::Tensor stickman = stickman_tensor(sticks);
+    const torch::Tensor y = bf16 ? decode_bf16(*code_->bf16, stickman, z) : model_->net->decode(stickman, z);
     for (size_t k = 0; k < n; ++k) {
       RenderedCrop r;
       r.bgr = to_bgr(y[k].narrow(0, 0, 3));

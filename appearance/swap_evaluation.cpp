@@ -158,7 +158,7 @@ std::vector<SwapScores> evaluate_swaps(const std::shared_ptr<AppearanceModel>& m
     frames += static_cast<int64_t>(p.held.size());
     poses = std::min(poses, static_cast<int>(p.held.size()));
   }
-  Renderer renderer(model);
+  Renderer renderer(model, options.precision);
   const Predict render = render_with(data, renderer, options.render_batch);
   SwapScorer scorer{data, movenet, options, progress, render, {}, {}, 0, frames * static_cast<int64_t>(plans.size())};
   for (const PersonPlan& p : plans) {

@@ -149,6 +149,29 @@ torch::Tensor VUNetImpl::decode(const torch::Tensor& stickman, const std::vector
   return options_.network.alpha ? torch::cat({rgb, y.narrow(1, 3, 1)}, 1) : rgb;
 }
 
+namespace {
+torch::Tensor to_bf16_nhwc(const torch::Tensor& t) {
+  torch::Tensor b = t.to(torch::kBFloat16);
+  return b.dim() == 4 ? b.contiguous(at::MemoryFormat::ChannelsLast) : b.contiguous();
+}
+}  // namespace
+
+VUNet bf16_copy(VUNetImpl& net) {
+  VUNet copy(net.options());
+  copy->eval();
+  torch::NoGradGuard no_grad;
+  const auto from = net.named_parameters(), from_buffers = net.named_buffers();
+  for (auto& p : copy->named_parameters()) p.value().set_data(to_bf16_nhwc(from[p.key()]));
+  for (auto& b : copy->named_buffers()) b.value().set_data(to_bf16_nhwc(from_buffers[b.key()]));
+  return copy;
+}
+
+torch::Tensor decode_bf16(VUNetImpl& bf16_net, const torch::Tensor& stickman, const std::vector<torch::Tensor>& z) {
+  std::vector<torch::Tensor> zb;
+  for (const torch::Tensor& t : z) zb.push_back(to_bf16_nhwc(t));
+  return bf16_net.decode(to_bf16_nhwc(stickman), zb).to(torch::kFloat).contiguous();
+}
+
 KeypointRegressorImpl::KeypointRegressorImpl(const VUNetImpl& net, int64_t hidden) {
   const NetworkOptions& o = net.options().network;
   int64_t in = 0;

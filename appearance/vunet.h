@@ -95,4 +95,11 @@ class KeypointRegressorImpl : public torch::nn::Module {
 };
 TORCH_MODULE(KeypointRegressor);
 
+// Inference in bfloat16, the Renderer's fast path on CPUs with native bf16 dot products: a copy of
+// `net` with every weight in bf16 and NHWC order (eval mode), and decode() on it with float32 inputs
+// and output. NHWC lets oneDNN run every layer without a reorder (NCHW bf16 is ~1.4x slower), and
+// bf16 activations halve the memory traffic of the elementwise layers, where much of a render goes.
+VUNet bf16_copy(VUNetImpl& net);
+torch::Tensor decode_bf16(VUNetImpl& bf16_net, const torch::Tensor& stickman, const std::vector<torch::Tensor>& z);
+
 }  // namespace reenact::appearance

@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "appearance/appearance_options.h"
+#include "appearance/renderer.h"
 #include "appearance/vunet.h"
 #include "io/error.h"
 
@@ -138,6 +139,18 @@ nlohmann::json measure(const Settings& s) {
   const std::vector<torch::Tensor> z = q.sample(false);
   const torch::Tensor stickman = target_stickman.narrow(0, 0, 1);
   const std::vector<double> render_ms = times_ms([&] { net->decode(stickman, z); }, s.render_warmup, s.render_repeats);
+  // The Renderer's bf16 path (appearance::decode_bf16), at batch 1 and, per frame, at its default batch 8.
+  appearance::VUNet bf16 = appearance::bf16_copy(*net);
+  const std::vector<double> bf16_ms =
+      times_ms([&] { appearance::decode_bf16(*bf16, stickman, z); }, s.render_warmup, s.render_repeats);
+  const int64_t B8 = std::min<int64_t>(8, B);
+  std::vector<torch::Tensor> z8;
+  for (const torch::Tensor& t : z) z8.push_back(t.expand({B8, -1, -1, -1}));
+  const torch::Tensor stickman8 = target_stickman.narrow(0, 0, B8);
+  const int repeats8 = std::max(1, s.render_repeats / 4);
+  std::vector<double> bf16_b8_ms =
+      times_ms([&] { appearance::decode_bf16(*bf16, stickman8, z8); }, 1, repeats8);
+  for (double& t : bf16_b8_ms) t /= static_cast<double>(B8);
 
   std::vector<int64_t> widths;
   for (int i = 0; i < o.network.scales(); ++i) widths.push_back(net->channels_at(i));
@@ -148,6 +161,7 @@ nlohmann::json measure(const Settings& s) {
   return {{"resolution", R}, {"batch", B}, {"channels", widths}, {"params", params},
           {"param_shapes", param_shapes(*net)}, {"train_ms", median(train_ms)}, {"train_all_ms", train_ms},
           {"loss", loss_value}, {"peak_rss_mb", usage.ru_maxrss / 1024.0}, {"render_ms", median(render_ms)},
+          {"render_bf16_ms", median(bf16_ms)}, {"render_bf16_b8_ms", median(bf16_b8_ms)}, {"render_b8_batch", B8},
           {"threads", at::get_num_threads()}, {"blas", blas ? blas() : "reference BLAS"}};
 }
 
@@ -218,12 +232,15 @@ bool print_row(const std::string& entry, const nlohmann::json& ours, const nlohm
   const double a = num(ours, "train_ms") / 1e3, b = num(py, "train_ms") / 1e3;
   const double fps = num(ours, "render_ms") > 0 ? 1e3 / num(ours, "render_ms") : 0.0;
   const double py_fps = num(py, "render_ms") > 0 ? 1e3 / num(py, "render_ms") : 0.0;
+  auto fps_of = [](const nlohmann::json& j, const char* key) { return num(j, key) > 0 ? 1e3 / num(j, key) : 0.0; };
   std::cout << "| " << label(entry) << " | " << ours.value("resolution", 0) << "² | "
             << (widths.empty() ? std::string("?") : std::to_string(widths.front()) + "-" + std::to_string(widths.back()) +
                                                         ", " + std::to_string(widths.size()) + " scales")
             << " | " << ours.value("batch", 0) << " | " << params_cell << " | " << cell("%.2f", a) << " | "
             << cell("%.2f", b) << " | " << (a > 0 && b > 0 ? cell("%.2fx", a / b) : "n/a") << " | "
-            << cell("%.1f", fps) << " | " << cell("%.1f", py_fps) << " | " << cell("%.0f", num(ours, "peak_rss_mb"))
+            << cell("%.1f", fps) << " | " << cell("%.1f", py_fps) << " | " << cell("%.1f", fps_of(ours, "render_bf16_ms"))
+            << " / " << cell("%.1f", fps_of(py, "render_bf16_ms")) << " | " << cell("%.1f", fps_of(ours, "render_bf16_b8_ms"))
+            << " / " << cell("%.1f", fps_of(py, "render_bf16_b8_ms")) << " | " << cell("%.0f", num(ours, "peak_rss_mb"))
             << " / " << cell("%.0f", num(py, "peak_rss_mb")) << " | "
             << cell("%.2f", num(py, "gmac_render")) << " / " << cell("%.2f", num(py, "gmac_train_forward")) << " |\n";
   return same;
@@ -242,8 +259,9 @@ int run_all(const Settings& s) {
       std::cerr << "appearance_bench: scripts/bench/appearance_step.py failed for " << entry << " (see above)\n";
   }
   std::cout << "| config | resolution | channels | batch | parameters | reenact step (s) | PyTorch step (s) "
-               "| reenact / PyTorch | reenact render (fps) | PyTorch render (fps) | peak RSS reenact / PyTorch (MB) "
-               "| GMAC per image: render / train forward |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+               "| reenact / PyTorch | reenact render (fps) | PyTorch render (fps) | bf16 render reenact / PyTorch (fps) "
+               "| bf16 render at batch 8 reenact / PyTorch (fps) | peak RSS reenact / PyTorch (MB) "
+               "| GMAC per image: render / train forward |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   bool all_same = true;
   for (size_t i = 0; i < s.configs.size(); ++i) all_same = print_row(s.configs[i], ours[i], theirs[i]) && all_same;
   // Same seed, same initialisation order, same random draws: the two sides should reach (nearly) the
@@ -259,7 +277,9 @@ int run_all(const Settings& s) {
   std::cout << "\nstep: encode -> sample -> decode -> L1 of the composite over grey + alpha BCE + " << kKlWeight
             << " KL, backward, Adam; random inputs, train() mode. No perceptual term (BlazePose's graph cannot be "
                "run in PyTorch) and no keypoint regressor, so a real training step costs more. Render: decoder "
-               "only, batch 1, posterior mean, eval(), no grad. "
+               "only, batch 1 (and 8 for bf16, per frame), posterior mean, eval(), no grad; bf16 = weights and "
+               "activations in bf16, NHWC, as the Renderer on CPUs with native bf16 (this one: "
+            << (appearance::cpu_has_native_bf16() ? "yes" : "no, emulated") << "). "
             << s.threads << " threads, median of " << s.repeats << " steps after " << s.warmup << " warm-up and of "
             << s.render_repeats << " renders after " << s.render_warmup
             << " warm-up; each side and config in its own process, run one after the other; peak RSS = ru_maxrss "

@@ -36,7 +36,7 @@ namespace fs = std::filesystem;
 using appearance::BodyKeypoints;
 
 struct RenderCliOptions {
-  std::string model, poses, appearance, out, camera, models_dir;
+  std::string model, poses, appearance, out, camera, models_dir, precision = "auto";
   bool paste = false;
   int crf = 18;
 };
@@ -157,7 +157,8 @@ int run_render(const RenderCliOptions& o, const GlobalOptions& global) {
   fit_threads_to_load();
   const Reference ref = find_reference(video, frame, S, o.models_dir);
   spdlog::info("appearance: frame {} of '{}'", ref.frame, video);
-  appearance::Renderer renderer(model);
+  appearance::Renderer renderer(model, appearance::parse_render_precision(o.precision));
+  spdlog::debug("render precision: {}", appearance::render_precision_name(renderer.precision()));
   renderer.set_appearance({ref.crop}, {ref.joints});
   std::vector<std::optional<appearance::CropBox>> raw;
   for (const auto& kp : poses.frames) raw.push_back(kp ? std::optional(appearance::crop_box_for(*kp, {})) : std::nullopt);
@@ -222,6 +223,10 @@ void add_appearance_render(CLI::App& appearance, const GlobalOptions& global, Ru
   r->add_option("--camera", o->camera, "Pose track whose camera projects 3D poses (default: the poses' own)");
   r->add_flag("--paste", o->paste, "Place the renders where the poses are, at the appearance video's frame size");
   r->add_option("--crf", o->crf, "x264 quality (0-51)")->capture_default_str();
+  r->add_option("--precision", o->precision, "Decoder arithmetic: auto (bf16 where the CPU has it natively, about "
+                                             "twice as fast; else fp32), fp32, bf16")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "fp32", "bf16"}));
   r->add_option("--models", o->models_dir, "Folder of the pose models");
   r->footer("Example:\n  reenact pose ../shared/data/videos/sports2d_demo4_walk_sideview.mp4 -o walk.npz\n"
             "  reenact appearance render --model models/appearance/default.pt --poses walk.npz "

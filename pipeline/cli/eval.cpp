@@ -52,6 +52,7 @@ struct EvalAppearanceCliOptions {
   std::string swap_grid;  // PNG path; "" = none
   bool json = false;
   bool swaps = false;
+  std::string precision = "fp32";
   appearance::AppearanceEvalOptions options;
 };
 
@@ -98,6 +99,7 @@ int run_eval_appearance(const EvalAppearanceCliOptions& o, const GlobalOptions& 
   }
   const appearance::PersonDataset data = appearance::load_person_dataset(o.data);
   appearance::AppearanceEvalOptions options = o.options;
+  options.precision = appearance::parse_render_precision(o.precision);
   if (options.models_dir.empty()) options.models_dir = pose::default_models_dir();
   ProgressBar bar("eval", 0, progress_wanted(global.quiet) && !o.json);
   const std::vector<appearance::AppearanceScores> rows = appearance::evaluate_appearance(
@@ -139,6 +141,10 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
       ->capture_default_str();
   a->add_option("--min-score", o->options.min_keypoint_score, "MoveNet keypoints below this score count as missed")
       ->capture_default_str();
+  a->add_option("--precision", o->precision, "Decoder arithmetic: fp32 (the same numbers on every CPU), bf16, or auto "
+                                             "(bf16 where the CPU has it natively, as the renderers do)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "fp32", "bf16"}));
   a->footer("Metrics: PSNR (dB), SSIM, L1 in the dilated person mask and on the crop (composites over grey, [0, 1]);\n"
             "pose error = MoveNet-thunder on the render vs the conditioning joints (torso lengths) and its missed\n"
             "keypoints; flicker = frame-to-frame change in the person region / the real video's.\n"

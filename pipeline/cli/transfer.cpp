@@ -52,6 +52,7 @@ struct ReenactCliOptions {
   std::string take, source_range;
   std::string behavior_model = behavior::default_model_path();
   std::string appearance_model, base_appearance_model, pose_model = "full", pose_config, models_dir;
+  std::string precision = "auto";  // the renderer's decoder arithmetic
   double fit_minutes = 10, fps = 0;
   int crf = 18, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
@@ -185,7 +186,8 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
     model = std::make_shared<appearance::AppearanceModel>(std::move(f.model));
   }
   model->eval();
-  auto renderer = std::make_shared<appearance::Renderer>(model);
+  auto renderer = std::make_shared<appearance::Renderer>(model, appearance::parse_render_precision(o.precision));
+  info["precision"] = appearance::render_precision_name(renderer->precision());
   const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
   renderer->set_appearance({ref.crop}, {ref.joints});
   timings.add("appearance", t0);
@@ -612,6 +614,10 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("--render-batch", o.batch, "Crops per renderer call (speed / memory trade-off)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));
+  c->add_option("--precision", o.precision, "Renderer arithmetic: auto (bf16 where the CPU has it natively, about "
+                                            "twice as fast; else fp32), fp32, bf16")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"auto", "fp32", "bf16"}));
   c->add_option("--pose-model", o.pose_model, "BlazePose landmark model: lite, full, heavy")
       ->capture_default_str()
       ->check(CLI::IsMember({"lite", "full", "heavy"}));

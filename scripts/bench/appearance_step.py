@@ -261,6 +261,18 @@ def main():
         def render():
             net.decode(stickman, z)
         result['render_ms'] = median_ms(render, a.render_warmup, a.render_repeats)[0]
+        # reenact's bf16 path (appearance::bf16_copy, decode_bf16): weights and activations bf16, NHWC
+        import copy
+        bf16 = copy.deepcopy(net).to(torch.bfloat16).to(memory_format=torch.channels_last)
+
+        def nhwc(t):
+            return t.to(torch.bfloat16).contiguous(memory_format=torch.channels_last)
+        b8 = min(8, step.target_stickman.shape[0])
+        result['render_bf16_ms'] = median_ms(lambda: bf16.decode(nhwc(stickman), [nhwc(t) for t in z]).float(),
+                                             a.render_warmup, a.render_repeats)[0]
+        result['render_bf16_b8_ms'] = median_ms(
+            lambda: bf16.decode(nhwc(step.target_stickman[:b8]), [nhwc(t.expand(b8, -1, -1, -1)) for t in z]).float(),
+            1, max(1, a.render_repeats // 4))[0] / b8
     result['gmac_render'] = conv_gmac(net, render)
     result['gmac_train_forward'] = conv_gmac(
         net, lambda: net.decode(step.target_stickman[:1],

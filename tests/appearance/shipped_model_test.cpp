@@ -1,9 +1,11 @@
 // The shipped appearance model (models/appearance/default.pt): loads, renders the person it was
 // trained on in a pose of a later frame — alpha where the body is and nowhere else, the top in the
-// colour of the real one — and rejects a crop of another size.
+// colour of the real one — and rejects a crop of another size; bf16 renders what float32 renders.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <memory>
+#include <vector>
 
 #include <opencv2/imgproc.hpp>
 
@@ -73,6 +75,44 @@ TEST(ShippedAppearanceModel, RendersThePersonInANewPose) {
     EXPECT_EQ(e.code(), ErrorCode::kModel);
     EXPECT_NE(std::string(e.what()).find("--size 128"), std::string::npos) << e.what();
   }
+}
+
+// The bf16 path (a bf16 NHWC copy of the network) draws the same picture as float32 to within a few
+// grey levels, alpha included, on real poses of the held-out part of the clip. Runs on any CPU: where
+// bf16 is not native, oneDNN or ATen emulate it (slowly; kAuto would not choose it there).
+TEST(ShippedAppearanceModel, Bf16RendersWhatFloat32Renders) {
+  auto model = std::make_shared<AppearanceModel>(load_appearance_model(default_appearance_model_path()));
+  const PosedCrop reference = posed_frame(10, 128);
+  std::vector<BodyKeypoints> poses;
+  for (int64_t f : {250, 270, 290}) poses.push_back(posed_frame(f, 128).joints);
+  Renderer fp32(model, RenderPrecision::kFloat32), bf16(model, RenderPrecision::kBFloat16);
+  EXPECT_EQ(fp32.precision(), RenderPrecision::kFloat32);
+  EXPECT_EQ(bf16.precision(), RenderPrecision::kBFloat16);
+  EXPECT_EQ(Renderer(model).precision(),
+            cpu_has_native_bf16() ? RenderPrecision::kBFloat16 : RenderPrecision::kFloat32);
+  fp32.set_appearance({reference.crop}, {reference.joints});
+  bf16.set_appearance({reference.crop}, {reference.joints});
+  const std::vector<RenderedCrop> a = fp32.render(poses), b = bf16.render(poses, 2);  // 2: a batch of 2 and of 1
+  ASSERT_EQ(b.size(), poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) {
+    cv::Mat d, da;
+    cv::absdiff(a[i].bgr, b[i].bgr, d);
+    cv::absdiff(a[i].alpha, b[i].alpha, da);
+    double max_d = 0, max_da = 0;
+    cv::minMaxLoc(d.reshape(1), nullptr, &max_d);
+    cv::minMaxLoc(da, nullptr, &max_da);
+    const double mean_d = cv::mean(d.reshape(1))[0];
+    EXPECT_LT(mean_d, 1.0) << "pose " << i;  // grey levels of 255; measured 0.22
+    EXPECT_LT(max_d, 12) << "pose " << i;  // measured 2
+    EXPECT_LT(cv::mean(da)[0], 1.0) << "pose " << i;
+    EXPECT_GT(cv::mean(d.reshape(1))[0] + max_d, 0) << "pose " << i << ": bf16 gave the float32 bits, no bf16 ran";
+    RecordProperty("pose" + std::to_string(i) + "_mean_max_alpha_max",
+                   std::to_string(mean_d) + " " + std::to_string(max_d) + " " + std::to_string(max_da));
+    std::printf("pose %zu: |bf16 - fp32| BGR mean %.3f max %.0f, alpha max %.0f\n", i, mean_d, max_d, max_da);
+  }
+  EXPECT_THROW(parse_render_precision("fp16"), Error);
+  EXPECT_EQ(parse_render_precision("bf16"), RenderPrecision::kBFloat16);
+  EXPECT_EQ(render_precision_name(parse_render_precision("auto")), "auto");
 }
 
 }  // namespace
