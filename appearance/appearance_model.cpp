@@ -53,7 +53,8 @@ void write_appearance_model(const AppearanceModel& m, torch::serialize::OutputAr
   a.write("net", net);
 }
 
-AppearanceModel read_appearance_model(torch::serialize::InputArchive& a, const std::string& where) {
+namespace {
+AppearanceModel read_appearance_entries(torch::serialize::InputArchive& a, const std::string& where) {
   c10::IValue format;
   if (!a.try_read("format", format) || !format.isString() || format.toStringRef() != kFormat)
     throw Error(ErrorCode::kModel, where + ": not a reenact appearance model (train one with 'reenact train appearance')");
@@ -75,6 +76,19 @@ AppearanceModel read_appearance_model(torch::serialize::InputArchive& a, const s
     throw Error(ErrorCode::kModel, where + ": weights do not match the stored options: " + e.what_without_backtrace());
   }
   return m;
+}
+}  // namespace
+
+// An entry of the wrong type (a version that is a string, options that are a list, ...) is a
+// damaged or foreign file, not an internal error: libtorch's IValue accessors throw c10::Error.
+AppearanceModel read_appearance_model(torch::serialize::InputArchive& a, const std::string& where) {
+  try {
+    return read_appearance_entries(a, where);
+  } catch (const c10::Error& e) {
+    const std::string what = e.what_without_backtrace();
+    throw Error(ErrorCode::kModel, where + ": damaged appearance model file (" + what.substr(0, what.find('\n')) +
+                                       "); train it again or use the shipped one");
+  }
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {

@@ -98,7 +98,8 @@ void write_behavior_model(const BehaviorModel& m, torch::serialize::OutputArchiv
   }
 }
 
-BehaviorModel read_behavior_model(torch::serialize::InputArchive& a, const std::string& where) {
+namespace {
+BehaviorModel read_behavior_entries(torch::serialize::InputArchive& a, const std::string& where) {
   c10::IValue format;
   if (!a.try_read("format", format) || !format.isString() || format.toStringRef() != kFormat)
     throw Error(ErrorCode::kModel, where + ": not a reenact behavior model (train one with 'reenact train behavior')");
@@ -138,6 +139,22 @@ BehaviorModel read_behavior_model(torch::serialize::InputArchive& a, const std::
     throw Error(ErrorCode::kModel, where + ": weights do not match the stored options: " + e.what_without_backtrace());
   }
   return m;
+}
+}  // namespace
+
+// An entry of the wrong type (a version that is a string, options that are a list, ...) is a
+// damaged or foreign file, not an internal error: libtorch's IValue accessors throw c10::Error.
+BehaviorModel read_behavior_model(torch::serialize::InputArchive& a, const std::string& where) {
+  try {
+    return read_behavior_entries(a, where);
+  } catch (const c10::Error& e) {
+    const std::string what = e.what_without_backtrace();
+    throw Error(ErrorCode::kModel, where + ": damaged behavior model file (" + what.substr(0, what.find('\n')) +
+                                       "); train it again or use the shipped one");
+  } catch (const YAML::Exception& e) {  // the stored canonical-frame settings
+    throw Error(ErrorCode::kModel, where + ": damaged behavior model file (canonical: " + e.what() +
+                                       "); train it again or use the shipped one");
+  }
 }
 
 std::string default_model_path() {

@@ -254,6 +254,26 @@ TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
   EXPECT_EQ(code_of([&] { load_appearance_model(tmp.file("missing.pt")); }), ErrorCode::kModel);
   std::ofstream(tmp.file("junk.pt")) << "not a model";
   EXPECT_EQ(code_of([&] { load_appearance_model(tmp.file("junk.pt")); }), ErrorCode::kModel);
+  // The right kind with entries of the wrong type: a model error, not libtorch's IValue assert.
+  for (const bool string_version : {true, false}) {
+    torch::serialize::OutputArchive a;
+    a.write("format", c10::IValue(std::string("reenact-appearance-model")));
+    a.write("version", string_version ? c10::IValue(std::string("1")) : c10::IValue(int64_t{1}));
+    a.write("options", c10::IValue(int64_t{7}));
+    a.save_to(tmp.file("typed.pt"));
+    std::string what;
+    EXPECT_EQ(code_of([&] {
+                try {
+                  load_appearance_model(tmp.file("typed.pt"));
+                } catch (const Error& e) {
+                  what = e.what();
+                  throw;
+                }
+              }),
+              ErrorCode::kModel);
+    EXPECT_NE(what.find("damaged appearance model"), std::string::npos) << what;
+    EXPECT_NE(what.find("typed.pt"), std::string::npos) << what;
+  }
   const AppearanceModel m = AppearanceModel::create(tiny_options());
   EXPECT_EQ(code_of([&] { require_resolution(m, 64, "the data", "test"); }), ErrorCode::kModel);
   EXPECT_NO_THROW(require_resolution(m, 32, "the data", "test"));

@@ -202,6 +202,31 @@ TEST(BehaviorModelFile, ErrorsNameTheFile) {
     EXPECT_EQ(e.code(), ErrorCode::kModel);
     EXPECT_NE(std::string(e.what()).find("not a reenact behavior model"), std::string::npos);
   }
+  // The right kind, but entries of the wrong type (a string version, a number for the options, a
+  // canonical block that is not YAML): a model error naming the file, not libtorch's type assert.
+  auto entries = [](torch::serialize::OutputArchive& a, c10::IValue version, c10::IValue options) {
+    a.write("format", c10::IValue(std::string("reenact-behavior-model")));
+    a.write("version", version);
+    a.write("options", options);
+  };
+  torch::serialize::OutputArchive bad_version, bad_options, bad_canonical;
+  entries(bad_version, c10::IValue(std::string("one")), c10::IValue(std::string("{}")));
+  entries(bad_options, c10::IValue(int64_t{1}), c10::IValue(3.5));
+  entries(bad_canonical, c10::IValue(int64_t{1}), c10::IValue(to_yaml(BehaviorOptions{})));
+  bad_canonical.write("canonical", c10::IValue(std::string("{unclosed: [")));
+  bad_version.save_to(tmp.file("bad_version.pt"));
+  bad_options.save_to(tmp.file("bad_options.pt"));
+  bad_canonical.save_to(tmp.file("bad_canonical.pt"));
+  for (const char* name : {"bad_version.pt", "bad_options.pt", "bad_canonical.pt"}) {
+    try {
+      load_behavior_model(tmp.file(name));
+      FAIL() << name;
+    } catch (const Error& e) {
+      EXPECT_EQ(e.code(), ErrorCode::kModel) << name;
+      EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("damaged behavior model"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(BehaviorOptions, ConfigsLoadAndBadValuesAreConfigErrors) {
