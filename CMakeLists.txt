@@ -15,6 +15,9 @@ option(REENACT_BUILD_BENCH "Build the benchmarks in bench/" ON)
 # Fuzzing build (scripts/fuzz/run.sh, `make fuzz`): clang, everything under ASan + UBSan with
 # -fno-sanitize-recover, and the libFuzzer targets of tests/fuzz/.
 option(REENACT_FUZZ "Build the libFuzzer targets (clang only)" OFF)
+# Sanitizer build of everything, tests included (scripts/test_asan.sh, `make test-asan`): ASan +
+# UBSan, the first error ends the process. Any compiler (GCC's runtime comes with g++).
+option(REENACT_SANITIZE "Build with -fsanitize=address,undefined -fno-sanitize-recover=all" OFF)
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
@@ -35,6 +38,9 @@ if(REENACT_FUZZ)
   endif()
   add_compile_options(-g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
                       -fsanitize=fuzzer-no-link)
+  add_link_options(-fsanitize=address,undefined)
+elseif(REENACT_SANITIZE)
+  add_compile_options(-g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -156,7 +156,8 @@ NpyArray NpyArray::strings(const std::vector<std::string>& values, std::vector<i
   }
   a.data.assign(values.size() * 4 * a.unicode_chars, 0);
   for (size_t i = 0; i < decoded.size(); ++i)
-    std::memcpy(a.data.data() + i * 4 * a.unicode_chars, decoded[i].data(), decoded[i].size() * 4);
+    if (!decoded[i].empty())  // an empty vector's data() may be null, and memcpy from null is UB even for 0 bytes
+      std::memcpy(a.data.data() + i * 4 * a.unicode_chars, decoded[i].data(), decoded[i].size() * 4);
   return a;
 }
 

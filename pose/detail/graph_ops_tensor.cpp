@@ -126,7 +126,8 @@ class ShapeOp : public Op {
  public:
   explicit ShapeOp(const OpContext& ctx) {}
   std::vector<Value> run(const std::vector<const Value*>& in) const override {
-    const at::IntArrayRef sizes = tf_view(*in[0]).sizes();
+    const at::Tensor view = tf_view(*in[0]);  // sizes() points into the tensor: keep it alive
+    const at::IntArrayRef sizes = view.sizes();
     std::vector<int32_t> s(sizes.begin(), sizes.end());
     return {from_tf(at::tensor(s, at::kInt))};
   }

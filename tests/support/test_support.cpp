@@ -15,6 +15,30 @@ namespace reenact::test {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+// A failed SetUpTestSuite makes GoogleTest report every test of the suite "[  SKIPPED ]" (exit 1),
+// and ctest's rule for discovered GoogleTests counts that output as a skip, not a failure: a broken
+// fixture would pass CI. This listener ends the binary at the first test of such a suite, before
+// any SKIPPED line, with the suite named, so ctest sees a failed test.
+class FailedFixtureStops : public testing::EmptyTestEventListener {
+  void OnTestStart(const testing::TestInfo& test) override {
+    const testing::TestSuite* suite = testing::UnitTest::GetInstance()->current_test_suite();
+    if (!suite || !suite->ad_hoc_test_result().Failed()) return;
+    std::fprintf(stderr, "\n[  FAILED  ] %s.SetUpTestSuite failed (see above); %s and the rest of the suite cannot run\n",
+                 test.test_suite_name(), test.name());
+    std::fflush(nullptr);
+    std::_Exit(1);
+  }
+};
+
+const bool kFailedFixtureStops = [] {
+  testing::UnitTest::GetInstance()->listeners().Append(new FailedFixtureStops);
+  return true;
+}();
+
+}  // namespace
+
 fs::path data_dir() {
   const char* env = std::getenv("REENACT_TEST_DATA");
   return fs::path(env && *env ? env : REENACT_DEFAULT_TEST_DATA);
