@@ -25,3 +25,6 @@ target_link_libraries(side_bench PRIVATE reenact_pose)
 
 add_executable(up_check up_check.cpp)
 target_link_libraries(up_check PRIVATE reenact_io ${OpenCV_LIBS})
+
+add_executable(focal_check focal_check.cpp)
+target_link_libraries(focal_check PRIVATE reenact_pose)

@@ -19,6 +19,9 @@ std::string describe(const VideoInfo& info) {
   out += fmt::format("frames        {}\n", info.frame_count);
   if (info.bit_rate > 0) out += fmt::format("bit rate      {} kb/s\n", info.bit_rate / 1000);
   out += fmt::format("audio         {}\n", info.has_audio ? info.audio_codec : "none");
+  if (info.focal_length_35mm > 0)
+    out += fmt::format("lens          {:.1f} mm (35 mm equivalent, from the metadata): {:.0f} px\n", info.focal_length_35mm,
+                       info.metadata_focal_px());
   return out;
 }
 

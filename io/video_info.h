@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cmath>
 #include <string>
 
 namespace reenact::io {
@@ -32,6 +33,14 @@ struct VideoInfo {
   bool has_audio = false;
   std::string audio_codec;   // empty when has_audio is false
   int64_t bit_rate = 0;      // bits per second of the video stream, 0 if unknown
+  // Lens: the 35 mm-equivalent focal length in mm where the container's metadata has one (a key
+  // with "focal_length" and "35mm" in its name, as phone cameras write), 0 if none.
+  double focal_length_35mm = 0.0;
+
+  // That focal length in pixels of the displayed frame (35 mm equivalence is by the diagonal, 43.27 mm); 0 if none.
+  double metadata_focal_px() const {
+    return focal_length_35mm > 0 ? focal_length_35mm * std::hypot(display_width(), display_height()) / 43.267 : 0.0;
+  }
 
   // Size of the frames as displayed, i.e. after rotation.
   int display_width() const { return rotation_deg % 180 == 0 ? width : height; }

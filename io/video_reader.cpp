@@ -3,7 +3,9 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <opencv2/core.hpp>
 
 #include "io/detail/av_util.h"
@@ -35,6 +37,21 @@ int64_t count_packets(const std::string& path, int stream_index) {
   return count;
 }
 
+// A 35 mm-equivalent focal length from metadata, 0 if none: the first key naming "focal_length"
+// and "35mm" (any case) whose value is a number in (1, 2000) mm.
+double metadata_focal_35mm(const AVDictionary* metadata) {
+  const AVDictionaryEntry* e = nullptr;
+  while ((e = av_dict_get(metadata, "", e, AV_DICT_IGNORE_SUFFIX))) {
+    std::string key = e->key;
+    for (char& ch : key) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (key.find("focal_length") == std::string::npos || key.find("35mm") == std::string::npos) continue;
+    char* end = nullptr;
+    const double mm = std::strtod(e->value, &end);
+    if (end != e->value && std::isfinite(mm) && mm > 1 && mm < 2000) return mm;
+  }
+  return 0.0;
+}
+
 VideoInfo make_info(const std::string& path, AVFormatContext* format, int stream_index) {
   const AVStream* stream = format->streams[stream_index];
   const AVCodecParameters* par = stream->codecpar;
@@ -58,6 +75,8 @@ VideoInfo make_info(const std::string& path, AVFormatContext* format, int stream
   info.frame_count = stream->nb_frames > 0 ? stream->nb_frames : count_packets(path, stream_index);
   info.rotation_deg = stream_rotation_deg(stream);
   info.bit_rate = par->bit_rate;
+  info.focal_length_35mm = metadata_focal_35mm(format->metadata);
+  if (info.focal_length_35mm <= 0) info.focal_length_35mm = metadata_focal_35mm(stream->metadata);
   int audio = av_find_best_stream(format, AVMEDIA_TYPE_AUDIO, -1, -1, nullptr, 0);
   if (audio >= 0) {
     info.has_audio = true;

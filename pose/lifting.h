@@ -22,8 +22,19 @@
 // (residual) and the angle between floor normal and trunk (the mean lean). The output frame is the
 // camera's with y flipped to point up and z to point toward the camera (right-handed, y up, the
 // camera at the origin looking along -z), tilted by the smallest rotation that makes "up" +y.
-// Limits: the focal length is assumed (default: 60 deg horizontal field of view, a common phone /
-// webcam lens) unless given; an error in f scales the recovered depth and path length alike.
+// Focal length: an error in f scales the recovered depth and path length alike. Unless given, it
+// comes from the container's metadata (a 35 mm-equivalent focal length, where the camera wrote one),
+// else from the floor: the still feet's footprints are lifted with each candidate f (their depths
+// scale with f, their image positions do not), which tilts the path between them towards or away
+// from the camera; the right f is the one where that path is level, i.e. square to the body's
+// standing axis (mid-ankle to mid-shoulder, from the metric world landmarks, which f does not
+// change), weighting each step by its part towards or away from the camera. Sensitive to the axis:
+// at a 20° downward view, 1° of lean towards the camera moves f by about 8 %. It needs a camera that looks down (or up) at a floor
+// the person walks on towards or away from it; a level camera or a walk across the picture leaves f
+// open (the path's tilt then does not depend on it). The uncertainty is a bootstrap over footprints
+// and frames; only an estimate whose 68 % interval is narrow (kMaxFocalSpread) and survives
+// resampling is used, else the field of view is assumed (default 60 deg, a common phone / webcam lens). Checked on PETS 2009 S2L1 View_001
+// (= OpenCV's vtest.avi), whose published calibration gives f = 1185 px: see bench/focal_check.
 // A person lying down for most of the clip breaks the up estimate. A moving or panning camera is
 // not modelled.
 //
@@ -46,15 +57,37 @@ struct LiftInput {
 };
 
 struct LiftOptions {
-  double focal_px = 0.0;              // 0 = from horizontal_fov_deg and the image width
-  double horizontal_fov_deg = 60.0;   // assumed lens when focal_px is not given
+  double focal_px = 0.0;              // > 0: given; 0 = estimated, else from horizontal_fov_deg
+  double horizontal_fov_deg = 60.0;   // assumed lens when focal_px is neither given nor estimated
+  bool estimate_focal = true;         // from metadata or the floor (false: horizontal_fov_deg as given)
+  double metadata_focal_px = 0.0;     // from the video's container (io::VideoReader::metadata_focal_px), 0 = none
   void validate() const;              // Error(kConfig)
 };
+
+// The floor's focal-length estimate (see the comment at the top).
+struct FocalEstimate {
+  bool determined = false;     // narrow enough to be used
+  double focal_px = 0.0;       // where the path is level, on all footprints; 0 = none
+  double low_px = 0.0, high_px = 0.0;  // 16th and 84th percentile over the bootstrap (0: none)
+  double path_tilt_range_deg = 0.0;    // how much the path's tilt changes over the focal lengths tried
+  std::string note;            // why not, or the interval
+};
+inline constexpr double kMinFov_deg = 10.0, kMaxFov_deg = 120.0;  // candidates: horizontal fields of view
+inline constexpr int kFocalSteps = 56;                            // log-spaced in between
+inline constexpr int kBootstrapRounds = 40;
+inline constexpr int kMinPathVectors = 20;       // footprint-to-footprint vectors (>= 0.35 m) at least
+inline constexpr double kMinTiltRange_deg = 3.0; // the path's tilt must change at least this much with f
+inline constexpr double kMaxLostRounds = 0.2;    // share of resamplings allowed to have no crossing
+inline constexpr double kMaxFocalSpread = 1.5;   // 84th / 16th percentile, at most
+
+FocalEstimate estimate_focal_from_floor(const std::vector<LiftInput>& frames, int width, int height);
 
 // Pinhole camera of the video plus the rotation from camera axes to the gravity-aligned output
 // frame (y up). Output point X = up_from_camera * P_cam, P_cam = up_from_camera^T * X.
 struct LiftedCamera {
   double focal_px = 0.0;
+  std::string focal_source = "assumed";  // "given", "given fov", "metadata", "floor" or "assumed"
+  FocalEstimate focal_estimate;          // the floor's, where it was tried
   Eigen::Vector2d principal_px = Eigen::Vector2d::Zero();
   int width = 0, height = 0;
   Eigen::Matrix3d up_from_camera = Eigen::Matrix3d::Identity();

@@ -32,6 +32,7 @@ PoseConfig read_pose_config(const std::string& path) {
     io::ConfigReader in(l, path + ":lifting");
     in.read("focal_px", c.lifting.focal_px);
     in.read("horizontal_fov_deg", c.lifting.horizontal_fov_deg);
+    in.read("estimate_focal", c.lifting.estimate_focal);
     in.reject_unknown();
   }
   top.reject_unknown();

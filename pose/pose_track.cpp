@@ -103,6 +103,7 @@ io::NpzArchive track_to_npz(const PoseTrack& track) {
     for (int j = 0; j < 3; ++j) r[i * 3 + j] = track.camera.up_from_camera(i, j);
   npz.set("camera_up_from_camera", NpyArray::doubles(r, {3, 3}));
   npz.set("image_size", NpyArray::int64s({track.camera.width, track.camera.height}, {2}));
+  npz.set("camera_focal_source", NpyArray::string(track.camera.focal_source));
   npz.set("camera_up_source", NpyArray::string(track.camera.up_source));
   npz.set("camera_up_residual_deg", NpyArray::scalar(track.camera.up_residual_deg));
   npz.set("camera_lean_deg", NpyArray::scalar(track.camera.lean_deg));

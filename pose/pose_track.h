@@ -14,7 +14,8 @@
 //   sides_swapped    int32   [T]         what reenact undid of the landmark model's output (pose/sides.h):
 //                                        1 trunk, 2 arms, 4 legs labels swapped; 8 depth mirrored
 //   camera_focal_px, camera_principal_px [2], camera_up_from_camera [3, 3], image_size [2],
-//   camera_up_source ("feet" | "trunk"), camera_up_residual_deg, camera_lean_deg (pose/lifting.h)
+//   camera_focal_source ("given" | "given fov" | "metadata" | "floor" | "assumed"), camera_up_source ("feet" | "feet+trunk" | "trunk"),
+//   camera_up_residual_deg, camera_lean_deg (pose/lifting.h)
 // so that the 3D sequence projects back into the video: pixel = K · (R^T · X) (LiftedCamera).
 //
 //   PoseTrack track = assemble_track(std::move(frames), width, height, fps, "walk.mp4", config);

@@ -31,5 +31,8 @@ smoothing:                   # One-Euro filters (Casiez et al.); MediaPipe's Pos
     derivative_cutoff_hz: 1.0
 
 lifting:
-  focal_px: 0                # camera focal length in pixels; 0 = from horizontal_fov_deg
-  horizontal_fov_deg: 60     # assumed lens: a common phone / webcam field of view
+  focal_px: 0                # camera focal length in pixels; 0 = estimated (below), else from horizontal_fov_deg
+  estimate_focal: true       # focal length from the container's metadata, else from the floor the feet
+                             # walk on (needs a camera looking down at a walk towards or away from it;
+                             # reported as focal_source in --json); false = horizontal_fov_deg as given
+  horizontal_fov_deg: 60     # lens assumed where nothing estimates it: a common phone / webcam field of view

@@ -28,6 +28,7 @@ nlohmann::json to_json(const io::VideoInfo& v, int64_t decoded) {
                       {"display_width", v.display_width()},
                       {"display_height", v.display_height()},
                       {"rotation_deg", v.rotation_deg},
+                      {"focal_length_35mm", v.focal_length_35mm},
                       {"fps", v.fps.str()},
                       {"fps_value", v.fps.value()},
                       {"duration_s", v.duration_s},

@@ -49,7 +49,7 @@ pose::PoseConfig pose_config(const PoseCliOptions& o) {
   if (o.no_refine) t.refine_with_heatmap = false;
   if (o.tiles_px > 0) t.tile_px = o.tiles_px;
   if (o.focal_px > 0) c.lifting.focal_px = o.focal_px;
-  if (o.fov_deg > 0) c.lifting.horizontal_fov_deg = o.fov_deg;
+  if (o.fov_deg > 0) c.lifting.horizontal_fov_deg = o.fov_deg, c.lifting.estimate_focal = false;
   if (o.person == "largest") {
     t.person = pose::TrackerOptions::Person::kLargest;
   } else if (o.person.rfind("index:", 0) == 0) {
@@ -117,13 +117,25 @@ nlohmann::json sides_json(const pose::SideReport& r) {
           {"output", c(r.output)}};
 }
 
+// Where the focal length came from, and the floor's estimate where it was tried (pose/lifting.h).
+nlohmann::json focal_json(const pose::LiftedCamera& cam) {
+  const double fov = 2 * std::atan(0.5 * cam.width / cam.focal_px) * 180 / M_PI;
+  nlohmann::json j = {{"px", cam.focal_px}, {"horizontal_fov_deg", fov}, {"source", cam.focal_source}};
+  const pose::FocalEstimate& e = cam.focal_estimate;
+  if (!e.note.empty())
+    j["floor_estimate"] = {{"determined", e.determined}, {"px", e.focal_px}, {"low_px", e.low_px},
+                           {"high_px", e.high_px}, {"path_tilt_range_deg", e.path_tilt_range_deg}, {"note", e.note}};
+  return j;
+}
+
 int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   check_output_folder(o.out);
   check_not_an_input(o.out, {o.video, o.config});
   check_not_an_input(o.overlay, {o.video});
   io::VideoReader reader(o.video);  // inputs are checked before the models load
   const io::VideoInfo& info = reader.info();
-  const pose::PoseConfig config = pose_config(o);
+  pose::PoseConfig config = pose_config(o);
+  config.lifting.metadata_focal_px = info.metadata_focal_px();
   fit_threads_to_load();
   const auto models = pose::PoseModels::load(o.models_dir.empty() ? pose::default_models_dir() : o.models_dir,
                                              pose::parse_landmark_model(o.model));
@@ -194,6 +206,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
                                   {"pose_fraction", static_cast<double>(track.found()) / std::max<int64_t>(n, 1)},
                                   {"fps_processed", n / seconds}, {"seconds", seconds},
                                   {"bone_length_cv", mean_bone_cv(track.body)}, {"focal_px", track.camera.focal_px},
+                                  {"focal", focal_json(track.camera)},
                                   {"model", track.landmark_model},
                                   {"sides", sides_json(track.sides)},
                                   {"up", {{"source", track.camera.up_source}, {"floor_vectors", track.camera.floor_vectors},
@@ -229,8 +242,10 @@ void add_pose(CLI::App& app, const GlobalOptions& global, Run& run) {
   cmd->add_flag("--json", o->json, "Print a JSON summary (frames with a pose, speed, bone-length stability)");
   cmd->add_option("--person", o->person, "Who to track when several people are seen: largest, index:N, near:X,Y")
       ->capture_default_str();
-  cmd->add_option("--focal", o->focal_px, "Camera focal length in pixels for the 3D lifting (0 = from --fov)");
-  cmd->add_option("--fov", o->fov_deg, "Assumed horizontal field of view, degrees (default 60)");
+  cmd->add_option("--focal", o->focal_px, "Camera focal length in pixels for the 3D lifting (default: from the "
+                                         "video's metadata, else estimated from the floor, else --fov)");
+  cmd->add_option("--fov", o->fov_deg, "Horizontal field of view, degrees, used as given (default: 60 where the "
+                                       "focal length cannot be estimated)");
   cmd->add_option("--config", o->config, "Pose settings (YAML; configs/pose/default.yaml documents every key)");
   cmd->add_option("--tiles", o->tiles_px, "Also detect on square tiles of this many pixels when nobody is found "
                                           "on the whole frame (small people; slow)");

@@ -26,7 +26,7 @@ namespace reenact::pipeline {
 namespace {
 
 namespace fs = std::filesystem;
-constexpr const char* kCacheFormat = "reenact-track-cache-3";  // 2: camera motion; 3: whole-track sides, up from the feet
+constexpr const char* kCacheFormat = "reenact-track-cache-4";  // 2: camera motion; 3: whole-track sides, up from the feet; 4: focal length estimated
 
 uint64_t fnv1a(const char* data, size_t n, uint64_t h = 1469598103934665603ull) {
   for (size_t i = 0; i < n; ++i) h = (h ^ static_cast<unsigned char>(data[i])) * 1099511628211ull;
@@ -260,6 +260,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
 
   pose::PoseConfig config = r.config_path.empty() ? pose::PoseConfig{} : pose::read_pose_config(r.config_path);
   config.tracker.segmentation = r.clean_plate;
+  config.lifting.metadata_focal_px = reader.info().metadata_focal_px();
   const auto models = pose::PoseModels::load(r.models_dir.empty() ? pose::default_models_dir() : r.models_dir,
                                              pose::parse_landmark_model(r.landmark_model));
   pose::PoseTracker tracker(config.tracker, models);

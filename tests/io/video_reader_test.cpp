@@ -195,6 +195,23 @@ TEST(VideoReader, RotationFromDisplayMatrixIsReportedAndApplied) {
   EXPECT_GT(test::psnr(a.bgr, cv::imread(tmp.file("auto.png"))), 40.0);
 }
 
+// Phone cameras write the lens as a 35 mm-equivalent focal length (QuickTime key below); the pose
+// stage uses it as the focal length. Other keys and non-numbers are ignored.
+TEST(VideoReader, FocalLengthFromTheContainersMetadata) {
+  TempDir tmp;
+  const std::string tagged = tmp.file("tagged.mp4"), plain = tmp.file("plain.mp4"), junk = tmp.file("junk.mp4");
+  const std::string src = "-f lavfi -i testsrc2=size=320x240:rate=10 -t 0.5 -c:v libx264 -pix_fmt yuv420p -movflags use_metadata_tags ";
+  ffmpeg(src + "-metadata com.apple.quicktime.camera.focal_length.35mm_equivalent=26 " + shell_quote(tagged));
+  ffmpeg(src + "-metadata comment=focal_length_35mm " + shell_quote(plain));
+  ffmpeg(src + "-metadata camera.focal_length.35mm_equivalent=wide " + shell_quote(junk));
+  const VideoInfo info = probe_video(tagged);
+  EXPECT_DOUBLE_EQ(info.focal_length_35mm, 26.0);
+  EXPECT_NEAR(info.metadata_focal_px(), 26.0 * 400 / 43.267, 1e-9);  // the 320x240 frame's diagonal is 400 px
+  EXPECT_EQ(probe_video(plain).focal_length_35mm, 0.0);
+  EXPECT_EQ(probe_video(plain).metadata_focal_px(), 0.0);
+  EXPECT_EQ(probe_video(junk).focal_length_35mm, 0.0);
+}
+
 TEST(VideoReader, VariableFrameRateTimestampsEqualFfprobe) {
   TempDir tmp;
   const std::string clip = tmp.file("vfr.mkv");

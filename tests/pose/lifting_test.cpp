@@ -170,3 +170,111 @@ TEST(Lifting, UpComesFromTheFeetWhenTheTrunkLeans) {
 
 }  // namespace
 }  // namespace reenact::pose
+
+namespace reenact::pose {
+namespace {
+
+// A person walks 3 m on a level floor, diagonally away from a camera that looks `pitch_deg` down
+// with a 40° lens; the feet step (each still for a while). Landmarks get 1 px and 1 cm of noise.
+std::vector<LiftInput> diagonal_walk(double pitch_deg, double focal, const Eigen::Vector2d& c, double heading_deg) {
+  std::mt19937 rng(7);
+  std::normal_distribution<double> px_noise(0, 1.0), m_noise(0, 0.01);
+  // Floor frame (x right, y down, z away) to camera axes: down turns towards +z (a camera looking down).
+  const Eigen::Matrix3d tilt = Eigen::AngleAxisd(pitch_deg * M_PI / 180, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  const double a = heading_deg * M_PI / 180;
+  const Eigen::Vector3d along(std::sin(a), 0, std::cos(a)), side(std::cos(a), 0, -std::sin(a));  // floor frame: y down
+  auto foot_s = [](int k, int leg) {  // distance walked by each foot: still 14 frames, then moving 6
+    const int phase = k + (leg == 0 ? 0 : 10);
+    const int step = phase / 20, in = phase % 20;
+    const double from = 0.6 * step + (leg == 0 ? 0.18 : -0.12);  // on average under the hips
+    return in < 14 ? from : from + 0.6 * (in - 13) / 6.0;
+  };
+  std::vector<LiftInput> frames;
+  for (int k = 0; k < 100; ++k) {
+    const Eigen::Vector3d start(-1.0, 1.5, 5.0);  // the camera 1.5 m above the hips
+    const Eigen::Vector3d hip = start + along * (0.03 * k);
+    std::vector<Eigen::Vector3d> g(33, hip + Eigen::Vector3d(0, -0.6, 0));  // head region
+    const Eigen::Vector3d shoulders = hip + Eigen::Vector3d(0, -0.5, 0);
+    g[11] = shoulders + 0.17 * side, g[12] = shoulders - 0.17 * side;
+    g[23] = hip + 0.1 * side, g[24] = hip - 0.1 * side;
+    for (int leg = 0; leg < 2; ++leg) {
+      const Eigen::Vector3d at = start + along * foot_s(k, leg) + (leg == 0 ? 0.1 : -0.1) * side;
+      g[29 + leg] = at + Eigen::Vector3d(0, 0.92, 0);                // heel
+      g[31 + leg] = at + along * 0.2 + Eigen::Vector3d(0, 0.95, 0);  // toe on the floor
+      g[27 + leg] = at + Eigen::Vector3d(0, 0.85, 0);                // ankle
+      g[25 + leg] = 0.5 * (g[27 + leg] + g[23 + leg]);
+    }
+    for (int j : {13, 15, 17, 19, 21}) g[j] = shoulders + 0.2 * side + Eigen::Vector3d(0, 0.3, 0);
+    for (int j : {14, 16, 18, 20, 22}) g[j] = shoulders - 0.2 * side + Eigen::Vector3d(0, 0.3, 0);
+    LiftInput in;
+    for (const Eigen::Vector3d& p : g) {
+      const Eigen::Vector3d cam = tilt * p;
+      in.image_px.push_back(Eigen::Vector2f(c.x() + focal * cam.x() / cam.z() + px_noise(rng),
+                                            c.y() + focal * cam.y() / cam.z() + px_noise(rng)));
+      const Eigen::Vector3d w = tilt * (p - hip) + Eigen::Vector3d(m_noise(rng), m_noise(rng), m_noise(rng));
+      in.world_m.push_back(w.cast<float>());
+      in.visibility.push_back(0.9f);
+    }
+    frames.push_back(std::move(in));
+  }
+  return frames;
+}
+
+TEST(LiftingFocal, FloorOfADiagonalWalkGivesTheFocalLengthAndItsInterval) {
+  const int width = 1280, height = 720;
+  const double f = 0.5 * width / std::tan(20 * M_PI / 180);  // 40° horizontal field of view
+  const Eigen::Vector2d c(640, 360);
+  const auto frames = diagonal_walk(20, f, c, 45);
+  const LiftedCamera cam = estimate_camera(frames, width, height, {});
+  const FocalEstimate& e = cam.focal_estimate;
+  std::printf("focal %.0f px (truth %.0f), 68%% interval %.0f-%.0f; %s\n", cam.focal_px, f, e.low_px, e.high_px, e.note.c_str());
+  EXPECT_EQ(cam.focal_source, "floor") << e.note;
+  EXPECT_NEAR(cam.focal_px / f, 1.0, 0.05);
+  EXPECT_LE(e.low_px, cam.focal_px);
+  EXPECT_GE(e.high_px, cam.focal_px);
+  // With the right focal length the walk comes out level and its length right.
+  const auto first = lift_frame(frames.front(), cam), last = lift_frame(frames.back(), cam);
+  const Eigen::Vector3f h0 = 0.5f * (first[23] + first[24]), h1 = 0.5f * (last[23] + last[24]);
+  EXPECT_NEAR((h1 - h0).norm(), 0.03 * 99, 0.15);
+  EXPECT_NEAR(h1.y() - h0.y(), 0.0, 0.05);
+  // The 60° assumption on the same video: the walk's depth is off by the focal length's error.
+  LiftOptions assumed;
+  assumed.estimate_focal = false;
+  const LiftedCamera wrong = estimate_camera(frames, width, height, assumed);
+  EXPECT_EQ(wrong.focal_source, "given fov");
+  const auto w0 = lift_frame(frames.front(), wrong), w1 = lift_frame(frames.back(), wrong);
+  EXPECT_GT(std::abs((0.5f * (w1[23] + w1[24]) - 0.5f * (w0[23] + w0[24])).norm() - 0.03f * 99), 0.3f);
+}
+
+TEST(LiftingFocal, LevelCameraOrWalkAcrossLeavesTheFocalLengthToTheAssumedLens) {
+  const int width = 1280, height = 720;
+  const double f = 0.5 * width / std::tan(20 * M_PI / 180);
+  const Eigen::Vector2d c(640, 360);
+  const double assumed = 0.5 * width / std::tan(30 * M_PI / 180);  // the default 60°
+  for (const auto& [pitch, heading] : {std::pair{0.0, 45.0}, std::pair{20.0, 90.0}}) {
+    const LiftedCamera cam = estimate_camera(diagonal_walk(pitch, f, c, heading), width, height, {});
+    std::printf("pitch %.0f heading %.0f: %s\n", pitch, heading, cam.focal_estimate.note.c_str());
+    EXPECT_EQ(cam.focal_source, "assumed") << pitch << " " << heading;
+    EXPECT_FALSE(cam.focal_estimate.determined);
+    EXPECT_NEAR(cam.focal_px, assumed, 1e-6);
+    EXPECT_FALSE(cam.focal_estimate.note.empty());
+  }
+}
+
+TEST(LiftingFocal, GivenFocalAndMetadataComeFirst) {
+  const int width = 1280, height = 720;
+  const double f = 0.5 * width / std::tan(20 * M_PI / 180);
+  const auto frames = diagonal_walk(20, f, {640, 360}, 45);
+  LiftOptions o;
+  o.metadata_focal_px = 1500;
+  LiftedCamera cam = estimate_camera(frames, width, height, o);
+  EXPECT_EQ(cam.focal_source, "metadata");
+  EXPECT_EQ(cam.focal_px, 1500);
+  o.focal_px = 1234;
+  cam = estimate_camera(frames, width, height, o);
+  EXPECT_EQ(cam.focal_source, "given");
+  EXPECT_EQ(cam.focal_px, 1234);
+}
+
+}  // namespace
+}  // namespace reenact::pose

@@ -3,7 +3,9 @@
 // agreement with MoveNet-thunder on the COCO-17 joints. Prints the per-video table.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <opencv2/imgcodecs.hpp>
@@ -165,6 +167,7 @@ TEST(PoseConfigFile, ShippedDefaultsEqualTheBuiltInOnes) {
   EXPECT_EQ(c.tracker.side_override_cost, d.side_override_cost);
   EXPECT_EQ(c.tracker.side_jump_margin, d.side_jump_margin);
   EXPECT_EQ(c.lifting.horizontal_fov_deg, LiftOptions{}.horizontal_fov_deg);
+  EXPECT_EQ(c.lifting.estimate_focal, LiftOptions{}.estimate_focal);
 }
 
 TEST(PoseConfigFile, BadKeysAndValuesNameTheField) {
@@ -184,7 +187,40 @@ TEST(PoseConfigFile, BadKeysAndValuesNameTheField) {
   expect_error("tracker:\n  min_pose_score: 2\n", "min_pose_score");
   expect_error("lifting:\n  horizontal_fov_deg: 500\n", "horizontal_fov_deg");
   expect_error("trackr: {}\n", "trackr");
+  expect_error("lifting:\n  estimate_focal: sometimes\n", "estimate_focal");
   expect_error("tracker:\n  side_override_cost: 0\n", "side_override_cost");
+}
+
+}  // namespace
+}  // namespace reenact::pose
+
+namespace reenact::pose {
+namespace {
+
+// OpenCV's vtest.avi is PETS 2009 S2L1 View_001 (same scene, 768x576, 795 frames), a calibrated
+// camera 7 m up, looking 16.5° down. From its published projection matrix (derived in
+// bench/focal_check.cpp): fx = 1185.0 px, world up in camera axes (x right, y down, z away):
+const Eigen::Vector3d kPetsUp(-0.05165, -0.95751, -0.28372);
+constexpr double kPetsFocal = 1185.0;
+
+TEST(PetsCalibration, FocalLengthAndUpFromTheWalkMatchThePublishedCalibration) {
+  io::VideoReader reader(test::vtest_avi());
+  TrackerOptions options;
+  options.segmentation = false;
+  PoseTracker tracker(options, models());
+  std::vector<FramePose> frames;
+  for (io::Frame f; reader.read(f);) frames.push_back(tracker.process(f));
+  const PoseTrack track = assemble_track(std::move(frames), reader.frame_width(), reader.frame_height(),
+                                         reader.info().fps.value(), test::vtest_avi(), {});
+  const LiftedCamera& cam = track.camera;
+  const Eigen::Vector3d up = cam.up_from_camera.transpose() * Eigen::Vector3d::UnitY();
+  const double up_error = std::acos(std::clamp(up.dot(kPetsUp.normalized()), -1.0, 1.0)) * 180 / M_PI;
+  std::printf("focal %.0f px (%s; 68%% %.0f-%.0f), calibration %.0f: %+.1f %%; up %.1f deg off\n", cam.focal_px,
+              cam.focal_source.c_str(), cam.focal_estimate.low_px, cam.focal_estimate.high_px, kPetsFocal,
+              100 * (cam.focal_px / kPetsFocal - 1), up_error);
+  EXPECT_EQ(cam.focal_source, "floor") << cam.focal_estimate.note;
+  EXPECT_NEAR(cam.focal_px / kPetsFocal, 1.0, 0.12);  // the 60° default is 44 % short
+  EXPECT_LT(up_error, 5.0);                           // 9° with the 60° default
 }
 
 }  // namespace
