@@ -106,11 +106,17 @@ int main(int argc, char** argv) {
                 "camera pitched %.1f deg down\n\n",
                 truth.K(0, 0), truth.K(1, 1), fov_deg(truth.K(0, 0), width), truth.K(0, 2), truth.K(1, 2),
                 std::asin(std::clamp(truth.up.z(), -1.0, 1.0)) * 180 / M_PI);
-    std::printf("| lifting | focal px | focal error | up error deg | up source |\n|---|---|---|---|---|\n");
-    for (const auto* c : {&fixed, &cam})
-      std::printf("| %s | %.0f | %+.1f %% | %.1f | %s |\n", c == &fixed ? "60 deg assumed" : cam.focal_source.c_str(),
-                  c->focal_px, 100 * (c->focal_px / truth.K(0, 0) - 1), angle_deg(up_in_camera(*c), truth.up),
+    // Pitch: up's lean towards the camera's viewing direction; roll: sideways (deg).
+    auto pitch = [](const Eigen::Vector3d& u) { return std::atan2(u.z(), -u.y()) * 180 / M_PI; };
+    auto roll = [](const Eigen::Vector3d& u) { return std::atan2(u.x(), -u.y()) * 180 / M_PI; };
+    std::printf("| lifting | focal px | focal error | up error deg | pitch / roll deg | up source |\n|---|---|---|---|---|---|\n");
+    std::printf("| calibration | %.0f | | | %.1f / %.1f | |\n", truth.K(0, 0), pitch(truth.up), roll(truth.up));
+    for (const auto* c : {&fixed, &cam}) {
+      const Eigen::Vector3d u = up_in_camera(*c);
+      std::printf("| %s | %.0f | %+.1f %% | %.1f | %.1f / %.1f | %s |\n", c == &fixed ? "60 deg assumed" : cam.focal_source.c_str(),
+                  c->focal_px, 100 * (c->focal_px / truth.K(0, 0) - 1), angle_deg(u, truth.up), pitch(u), roll(u),
                   c->up_source.c_str());
+    }
   }
   return 0;
 }
