@@ -4,6 +4,9 @@ target_include_directories(reenact_test_support PUBLIC ${CMAKE_SOURCE_DIR})
 target_compile_definitions(reenact_test_support PRIVATE
   REENACT_DEFAULT_TEST_DATA="${REENACT_DEFAULT_TEST_DATA}")
 target_link_libraries(reenact_test_support PUBLIC reenact_io GTest::gtest nlohmann_json::nlohmann_json ${OpenCV_LIBS})
+if(REENACT_SANITIZE)  # tests that time the product allow for the sanitizers' slowdown
+  target_compile_definitions(reenact_test_support PUBLIC REENACT_SANITIZED=1)
+endif()
 
 add_subdirectory(io)
 add_subdirectory(pose)

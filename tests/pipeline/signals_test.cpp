@@ -19,6 +19,14 @@ namespace reenact {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The stop must come within 2 s (issue 12). Under ASan + UBSan (make test-asan) everything runs 2-4x
+// slower, model loading included, so the same test allows 3x there: it checks memory, not speed.
+#ifdef REENACT_SANITIZED
+constexpr double kStopLimit_s = 6.0;
+#else
+constexpr double kStopLimit_s = 2.0;
+#endif
 using Clock = std::chrono::steady_clock;
 using test::shell_quote;
 
@@ -73,7 +81,7 @@ TEST(Signals, PoseStopsAtTheNextFrameAndWritesNothing) {
     const auto [exit_code, seconds] = interrupt({"pose", "--model", "lite", walk, "-o", out, "--overlay", overlay},
                                                 [&] { return fs::exists(overlay + ".part"); }, sig, tmp.file("log"));
     EXPECT_EQ(exit_code, code) << read(tmp.file("log"));
-    EXPECT_LT(seconds, 2.0);
+    EXPECT_LT(seconds, kStopLimit_s);
     EXPECT_FALSE(fs::exists(out));
     EXPECT_FALSE(fs::exists(overlay));
     EXPECT_FALSE(fs::exists(overlay + ".part"));
@@ -93,7 +101,7 @@ TEST(Signals, TrainBehaviorKeepsItsCheckpointAndResumes) {
                                           tmp.file("data.yaml"), "-o", model},
                                          [&] { return fs::exists(model + ".ckpt"); }, SIGTERM, tmp.file("log"));
   EXPECT_EQ(code, 143) << read(tmp.file("log"));
-  EXPECT_LT(seconds, 2.0);
+  EXPECT_LT(seconds, kStopLimit_s);
   EXPECT_FALSE(fs::exists(model));
   ASSERT_TRUE(fs::exists(model + ".ckpt"));
   EXPECT_NE(read(tmp.file("log")).find("--resume"), std::string::npos);
@@ -118,7 +126,7 @@ TEST(Signals, TrainAppearanceCheckpointsAtTheStopAndResumes) {
                                           tmp.file("tiny.yaml"), "-o", model},
                                          [&] { return fs::exists(tmp.file("a.csv")); }, SIGINT, tmp.file("log"));
   EXPECT_EQ(code, 130) << read(tmp.file("log"));
-  EXPECT_LT(seconds, 2.0);
+  EXPECT_LT(seconds, kStopLimit_s);
   EXPECT_FALSE(fs::exists(model));
   ASSERT_TRUE(fs::exists(model + ".ckpt")) << "written at the stop, long before checkpoint_every";
   const auto resumed = run("train appearance --data " + shell_quote(tmp.file("d.npz")) + " --config " +
@@ -136,7 +144,7 @@ TEST(Signals, BatchStopsItsJobsAndExits143OnSigterm) {
                                          [&] { return fs::exists(out + "/.batch/logs/a.log") || fs::exists(out + "/logs/a.log"); },
                                          SIGTERM, tmp.file("log"));
   EXPECT_EQ(code, 143) << read(tmp.file("log"));
-  EXPECT_LT(seconds, 2.0);
+  EXPECT_LT(seconds, kStopLimit_s);
   EXPECT_FALSE(fs::exists(out + "/a.npz"));
   EXPECT_FALSE(fs::exists(out + "/b.npz"));
   for (const auto& e : fs::recursive_directory_iterator(out)) EXPECT_NE(e.path().extension(), ".part") << e.path();
