@@ -12,7 +12,7 @@ root=$(cd "$(dirname "$0")/../.." && pwd)
 build=${REENACT_FUZZ_BUILD:-$root/build-fuzz}
 data=${REENACT_TEST_DATA:-$root/../shared/data}
 seconds=${FUZZ_SECONDS:-60}
-all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml config_yaml tfjs_model batch_csv)
+all=(bvh asf_amc deepmimic npy npz pickle dataset_yaml config_yaml tfjs_model batch_csv model_file)
 targets=("$@")
 [ ${#targets[@]} -eq 0 ] && targets=("${all[@]}")
 if ! command -v clang++-16 > /dev/null; then
@@ -68,6 +68,15 @@ for g in j["weightsManifest"]:
     g["paths"] = ["weights.bin"]
 open(sys.argv[3], "wb").write(json.dumps(j).encode() + sys.argv[4].encode() + open(sys.argv[2], "rb").read())
 PY
+done
+# Model files: [kind] then edits [op][entry][length][payload] (tests/fuzz/fuzz_model_file.cpp): none,
+# each op once on each kind, a YAML scalar rewrite and a weight edit.
+mkdir -p "$build/corpus/model_file"
+for kind in 0 1; do
+  printf "\\x0$kind" > "$build/corpus/model_file/seed_${kind}_plain"
+  for op in 0 1 2 3 4 5 6 7 8; do
+    printf "\\x0$kind\\x0$op\\x02\\x08\\x05\\x01\\x07\\x03\\x41\\x42\\x43\\x44" > "$build/corpus/model_file/seed_${kind}_op$op"
+  done
 done
 # npz / npy / pickle seeds: small archives written by reenact itself, and the shipped models' npz.
 mkdir -p "$build/corpus/npz" "$build/corpus/npy" "$build/corpus/pickle"

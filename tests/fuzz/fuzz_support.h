@@ -78,6 +78,9 @@ void run_dataset_yaml(const uint8_t*, size_t);
 void run_tfjs_model(const uint8_t*, size_t);
 void run_config_yaml(const uint8_t*, size_t);
 void run_batch_csv(const uint8_t*, size_t);
+void run_model_file(const uint8_t*, size_t);
+// The model-file target's templates load unedited (else it would fuzz only the first check).
+bool model_file_templates_load();
 
 }  // namespace reenact::fuzz
 

@@ -22,7 +22,8 @@ const std::map<std::string, std::function<void(const uint8_t*, size_t)>>& target
   static const std::map<std::string, std::function<void(const uint8_t*, size_t)>> t = {
       {"bvh", run_bvh},   {"asf_amc", run_asf_amc}, {"deepmimic", run_deepmimic},       {"npy", run_npy},
       {"npz", run_npz},   {"pickle", run_pickle},   {"dataset_yaml", run_dataset_yaml},
-      {"config_yaml", run_config_yaml}, {"tfjs_model", run_tfjs_model}, {"batch_csv", run_batch_csv}};
+      {"config_yaml", run_config_yaml}, {"tfjs_model", run_tfjs_model}, {"batch_csv", run_batch_csv},
+      {"model_file", run_model_file}};
   return t;
 }
 
@@ -48,6 +49,10 @@ TEST(FuzzRegressions, EveryCommittedFindingIsRejectedCleanly) {
   }
   std::printf("[ fuzz ] %d findings replayed\n", replayed);
 }
+
+// The model-file target edits valid models: they must load unedited, or it would fuzz only the
+// first check that throws.
+TEST(FuzzRegressions, ModelFileTemplatesLoadUnedited) { EXPECT_TRUE(model_file_templates_load()); }
 
 TEST(FuzzRegressions, EmptyAndTinyInputsAreRejectedCleanly) {
   for (const auto& [name, run] : targets()) {
