@@ -267,7 +267,12 @@ void run_model_file(const uint8_t* data, size_t size) {
     edit(entries, op, which, Payload{data + at, len});
     at += len;
   }
-  const std::string bytes = archive_bytes(entries);
+  std::string bytes;
+  try {
+    bytes = archive_bytes(entries);
+  } catch (const c10::Error&) {
+    return;  // an edit libtorch cannot even write (e.g. an undefined tensor): no file to read
+  }
   const std::string path = as_file(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size(), "model.pt");
   expect_only_errors([&] {
     if (behavior) {
