@@ -28,6 +28,12 @@ TEST(PoseCli, WritesTrackAndOverlay) {
   const auto summary = nlohmann::json::parse(r.out);
   EXPECT_EQ(summary["frames"], 40);
   EXPECT_EQ(summary["frames_with_pose"], 40);
+  // The dumbbell man stands still: no footprint path to estimate the lens from, so 60° is assumed and
+  // --json says why.
+  EXPECT_EQ(summary["focal"]["source"], "assumed");
+  EXPECT_NEAR(summary["focal"]["horizontal_fov_deg"].get<double>(), 60.0, 1e-9);
+  EXPECT_FALSE(summary["focal"]["floor_estimate"]["determined"].get<bool>());
+  EXPECT_FALSE(summary["focal"]["floor_estimate"]["note"].get<std::string>().empty());
   const PoseSequence body = load_pose_sequence(out);
   EXPECT_EQ(body.frames, 40);
   EXPECT_EQ(body.joints(), 17);
@@ -37,8 +43,8 @@ TEST(PoseCli, WritesTrackAndOverlay) {
   EXPECT_LT(body.at(20, 0).z(), -1.0f);
   const auto py = test::run_command("/usr/bin/python3 -c " + shell_quote(
       "import numpy as np; d = np.load('" + out + "'); print(d['landmarks_image'].shape, d['roi'].shape, "
-      "d['camera_up_from_camera'].shape, str(d['landmark_model']))"));
-  EXPECT_EQ(py.out, "(40, 33, 5) (40, 4) (3, 3) blazepose-full\n") << py.err;
+      "d['camera_up_from_camera'].shape, str(d['landmark_model']), str(d['camera_focal_source']))"));
+  EXPECT_EQ(py.out, "(40, 33, 5) (40, 4) (3, 3) blazepose-full assumed\n") << py.err;
   EXPECT_EQ(io::probe_video(overlay).frame_count, 40);
 }
 
