@@ -92,7 +92,8 @@ Entries appearance_entries() {
 
 Entries behavior_entries() {
   const behavior::BehaviorOptions o = behavior::parse_behavior_options(
-      "network: {latent_dim: 16, posture_hidden: [32], posture_frame_embed: 8}\nflow: {blocks: 2}\n", "fuzz");
+      "network: {latent_dim: 8, seq_len: 10, posture_hidden: [8], posture_frame_embed: 4}\n"
+      "flow: {blocks: 2, hidden: 8, hidden_layers: 1}\n", "fuzz");
   behavior::BehaviorModel m = behavior::BehaviorModel::create(o, CanonicalOptions{}, 25.0,
                                                               std::vector<float>(51, 0.1f), std::vector<float>(51, 2.0f),
                                                               "sources: []\n");
