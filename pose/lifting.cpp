@@ -228,6 +228,16 @@ FocalEstimate estimate_focal_from_floor(const std::vector<LiftInput>& frames, in
     log_f[k] = std::log(f_lo) + (std::log(f_hi) - std::log(f_lo)) * k / (kFocalSteps - 1);
     prints[k] = floor_samples(frames, std::exp(log_f[k]), c).prints;
   }
+  // The path's cost grows with the square of the footprints (and 41 times, with the bootstrap): a
+  // long video keeps kMaxFocalPrints of them, evenly spread over its length.
+  if (prints[0].size() > static_cast<size_t>(kMaxFocalPrints)) {
+    const size_t n = prints[0].size();
+    for (auto& p : prints) {
+      std::vector<Eigen::Vector3d> kept;
+      for (int i = 0; i < kMaxFocalPrints; ++i) kept.push_back(p[i * n / kMaxFocalPrints]);
+      p = std::move(kept);
+    }
+  }
   const int n_prints = static_cast<int>(prints[0].size());
   std::vector<int> posed;  // frames with a pose, for resampling the standing axis
   for (size_t t = 0; t < frames.size(); ++t)

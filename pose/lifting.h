@@ -75,6 +75,7 @@ struct FocalEstimate {
 inline constexpr double kMinFov_deg = 10.0, kMaxFov_deg = 120.0;  // candidates: horizontal fields of view
 inline constexpr int kFocalSteps = 56;                            // log-spaced in between
 inline constexpr int kBootstrapRounds = 40;
+inline constexpr int kMaxFocalPrints = 200;      // footprints used (a long video: evenly spread)
 inline constexpr int kMinPathVectors = 20;       // footprint-to-footprint vectors (>= 0.35 m) at least
 inline constexpr double kMinTiltRange_deg = 3.0; // the path's tilt must change at least this much with f
 inline constexpr double kMaxLostRounds = 0.2;    // share of resamplings allowed to have no crossing
