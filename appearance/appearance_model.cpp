@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "io/atomic_file.h"
+#include "io/allocation_limit.h"
 #include "io/error.h"
 
 namespace reenact::appearance {
@@ -113,7 +114,12 @@ AppearanceModel load_appearance_model(const std::string& path) {
   } catch (const c10::Error& e) {
     throw Error(ErrorCode::kModel, "'" + path + "' is not a reenact appearance model (not a torch archive)");
   }
-  AppearanceModel m = read_appearance_model(archive, path);
+  // The networks are built from the options the file states: at most what its weights can fill.
+  const size_t file_bytes = std::filesystem::file_size(path);
+  AppearanceModel m = [&] {
+    io::AllocationLimit cap(2 * file_bytes + (size_t{64} << 20));
+    return read_appearance_model(archive, path);
+  }();
   m.eval();
   return m;
 }

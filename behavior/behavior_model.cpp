@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "io/atomic_file.h"
+#include "io/allocation_limit.h"
 #include "io/error.h"
 #include "io/motion_dataset.h"
 
@@ -184,7 +185,12 @@ BehaviorModel load_behavior_model(const std::string& path) {
   } catch (const c10::Error& e) {
     throw Error(ErrorCode::kModel, "'" + path + "' is not a reenact behavior model (not a torch archive)");
   }
-  BehaviorModel m = read_behavior_model(archive, path);
+  // The networks are built from the options the file states: at most what its weights can fill.
+  const size_t file_bytes = std::filesystem::file_size(path);
+  BehaviorModel m = [&] {
+    io::AllocationLimit cap(2 * file_bytes + (size_t{64} << 20));
+    return read_behavior_model(archive, path);
+  }();
   m.eval();
   return m;
 }

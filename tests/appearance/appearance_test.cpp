@@ -241,6 +241,23 @@ TEST(AppearanceModelFile, SaveLoadGivesTheSameOutput) {
   ASSERT_EQ(after.sizes(), torch::IntArrayRef({2, 4, 32, 32}));
 }
 
+// As for behavior models (fuzzing found it there): options that ask for a far bigger network than the
+// file's weights stop while it is being built, with a model error.
+TEST(AppearanceModelFile, OptionsBiggerThanTheWeightsFailBeforeTheyAreAllocated) {
+  test::TempDir tmp;
+  AppearanceModel m = AppearanceModel::create(tiny_options());
+  m.options.network.base_channels = 512, m.options.network.max_channels = 1024;
+  save_appearance_model(m, tmp.file("big.pt"));
+  try {
+    load_appearance_model(tmp.file("big.pt"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kModel);
+    EXPECT_NE(std::string(e.what()).find("more memory"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(load_appearance_model(default_appearance_model_path()));
+}
+
 TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
   test::TempDir tmp;
   auto code_of = [](auto&& f) {

@@ -1,6 +1,9 @@
 // Networks, KL, flow (log-det against a finite-difference Jacobian, exact inverse), dual step,
 // model file round trip and its error paths.
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
 #include <torch/torch.h>
 
 #include <cmath>
@@ -172,6 +175,28 @@ TEST(BehaviorModelFile, SaveLoadGivesTheSameOutputs) {
   EXPECT_TRUE(torch::equal(m.net->decode(mu, x.select(1, 0), 50), l.net->decode(mu2, x.select(1, 0), 50)));
   EXPECT_TRUE(torch::equal(m.flow->forward(mu).first, l.flow->forward(mu).first));
   EXPECT_TRUE(torch::equal(m.normalize(x), l.normalize(x)));
+}
+
+// Found by fuzzing (tests/fuzz/regressions/model_file): a file whose options ask for a far bigger
+// network than its weights (latent 6 000: ~1.5 GB of LSTMs) was built in full before the weights were
+// compared. Now the build stops at what the file can hold, at once, with a model error.
+TEST(BehaviorModelFile, OptionsBiggerThanTheWeightsFailBeforeTheyAreAllocated) {
+  test::TempDir tmp;
+  BehaviorModel m = small_model();
+  m.options.network.latent_dim = 6000;
+  save_behavior_model(m, tmp.file("big.pt"));
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    load_behavior_model(tmp.file("big.pt"));
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kModel);
+    EXPECT_NE(std::string(e.what()).find("more memory"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("big.pt"), std::string::npos) << e.what();
+  }
+  std::printf("refused in %.2f s\n", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  // The shipped model still loads under the same cap.
+  EXPECT_NO_THROW(load_behavior_model(std::string(REENACT_SOURCE_DIR) + "/models/behavior/cmu.pt"));
 }
 
 TEST(BehaviorModelFile, ErrorsNameTheFile) {
