@@ -109,14 +109,16 @@ for t in "${targets[@]}"; do
         -artifact_prefix="$build/findings/$t/")
   [ -f "$dict" ] && args+=(-dict="$dict")
   echo "fuzz: $t for $seconds s"
+  started=$(date +%s)
   (cd "$build" && "./tests/fuzz/fuzz_$t" "${args[@]}" "$build/corpus/$t" > "$build/findings/$t.log" 2>&1)
   rc=$?
+  took=$(( $(date +%s) - started ))  # a finding ends the run early: the ledger keeps the time it ran
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$build/findings/$t.log" | grep -o '[0-9]*$')
   n=$(ls "$build/findings/$t" | wc -l)
   # The ledger adds up the time each target was fuzzed on this machine (its corpus goes on from there).
-  printf '%s\t%s\t%s\t%s\n' "$(date -u +%FT%TZ)" "$t" "$seconds" "${runs:-0}" >> "$build/fuzz_ledger.tsv"
+  printf '%s\t%s\t%s\t%s\n' "$(date -u +%FT%TZ)" "$t" "$took" "${runs:-0}" >> "$build/fuzz_ledger.tsv"
   total=$(awk -F'\t' -v t="$t" '$2 == t { s += $3 } END { print s + 0 }' "$build/fuzz_ledger.tsv")
-  printf '| %s | %s | %s | %s | %s | %s |\n' "$t" "$seconds" "$total" "${runs:-?}" "$(ls "$build/corpus/$t" | wc -l)" "$n" >> "$build/fuzz_summary.md"
+  printf '| %s | %s | %s | %s | %s | %s |\n' "$t" "$took" "$total" "${runs:-?}" "$(ls "$build/corpus/$t" | wc -l)" "$n" >> "$build/fuzz_summary.md"
   if [ $rc -ne 0 ] || [ "$n" -gt 0 ]; then
     status=1
     echo "fuzz: $t found something (exit $rc): $build/findings/$t/ ; log $build/findings/$t.log" >&2
