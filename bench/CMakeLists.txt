@@ -28,3 +28,6 @@ target_link_libraries(up_check PRIVATE reenact_io ${OpenCV_LIBS})
 
 add_executable(focal_check focal_check.cpp)
 target_link_libraries(focal_check PRIVATE reenact_pose)
+
+add_executable(mask_check mask_check.cpp)
+target_link_libraries(mask_check PRIVATE reenact_pose ${OpenCV_LIBS})

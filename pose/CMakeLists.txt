@@ -14,10 +14,13 @@ target_sources(reenact_pose PRIVATE
   detail/graph_plan.cpp
   detail/graph_ops.cpp
   detail/graph_ops_conv.cpp
-  detail/graph_ops_tensor.cpp)
+  detail/graph_ops_tensor.cpp
+  detail/graph_ops_control.cpp)
 # Pure maths of the pose stage: anchors, detection decode/NMS/letterbox, ROI and crop, landmark decode, One-Euro, H36M mapping.
 target_sources(reenact_pose PRIVATE anchors.cpp detection.cpp roi.cpp landmarks.cpp one_euro.cpp h36m_from_blazepose.cpp)
 # Lifting, models, tracker, smoothing, the side decision, whole-video track (pose/lifting.h, pose_models.h,
 # tracker.h, pose_smoother.h, sides.h, pose_track.h).
 target_sources(reenact_pose PRIVATE lifting.cpp pose_models.cpp tracker.cpp pose_smoother.cpp sides.cpp pose_track.cpp pose_config.cpp)
+# Person matte from the RVM model (pose/matting.h).
+target_sources(reenact_pose PRIVATE matting.cpp)
 target_compile_definitions(reenact_pose PRIVATE REENACT_DEFAULT_MODELS_DIR="${CMAKE_SOURCE_DIR}/models/human-models/models")

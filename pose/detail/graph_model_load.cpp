@@ -167,10 +167,7 @@ class PlanBuilder {
     Activation act;
     if (node.inputs.size() == 1 && activation_of(node.op, &act) && try_fuse(node, act)) return;
     OpContext ctx{node, {}};
-    for (const TensorRef& r : node.inputs) {
-      const Value& v = plan_.initial[slot_of(node, r)];
-      ctx.constants.push_back(v.t.defined() ? &v.t : nullptr);
-    }
+    for (const TensorRef& r : node.inputs) ctx.constants.push_back(constant_at(slot_of(node, r)));
     GraphPlan::Step step;
     step.op = make_op(ctx);
     step.name = node.name;
@@ -180,8 +177,20 @@ class PlanBuilder {
     std::vector<int>& outs = slots_[node.name];
     for (int i = 0; i < step.op->num_outputs(); ++i) outs.push_back(new_slot());
     step.outputs = outs;
+    // A Const seen through Identity or Switch (how tf.cond hands constants into a branch, RVM's
+    // box-filter kernels): still a constant for the ops that read it. At run time the step reads
+    // the slot as usual, so a dead branch stays dead.
+    if ((node.op == "Identity" || node.op == "Switch") && !ctx.constants.empty() && ctx.constants[0])
+      for (int o : outs) passed_constant_[o] = *ctx.constants[0];  // a handle: initial may reallocate
     producer_[node.name] = plan_.steps.size();
     plan_.steps.push_back(std::move(step));
+  }
+
+  const at::Tensor* constant_at(int slot) const {
+    const Value& v = plan_.initial[slot];
+    if (v.t.defined()) return &v.t;
+    const auto it = passed_constant_.find(slot);
+    return it == passed_constant_.end() ? nullptr : &it->second;
   }
 
   // A conv reading a zero Pad of H/W pads itself instead (the Pad step dies if nobody else reads it).
@@ -246,6 +255,7 @@ class PlanBuilder {
   std::map<std::pair<std::string, int>, int> uses_;
   std::map<std::string, std::vector<int>> slots_;
   std::map<std::string, size_t> producer_;
+  std::map<int, at::Tensor> passed_constant_;  // slot → the Const an Identity/Switch passes on
 };
 
 }  // namespace

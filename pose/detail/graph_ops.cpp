@@ -46,6 +46,7 @@ std::vector<int64_t> OpContext::constant_ints(size_t input, const char* role) co
 std::unique_ptr<Op> make_op(const OpContext& ctx) {
   if (auto op = make_conv_op(ctx)) return op;
   if (auto op = make_tensor_op(ctx)) return op;
+  if (auto op = make_control_op(ctx)) return op;
   throw Error(ErrorCode::kModel, ctx.node.where("unknown op '" + ctx.node.op +
                                                 "': the graph runner does not implement it"));
 }

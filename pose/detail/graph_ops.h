@@ -6,12 +6,18 @@
 // tensor's, so switching views is free (tf_view / nchw_view). Ops whose constants use TF axis
 // numbers (Reshape, Shape, StridedSlice, Pack, ConcatV2, GatherNd, ...) work on the TF view.
 //
-// Ops used by the six pose models (blazepose detector/lite/full/heavy, movenet lightning/thunder):
+// Ops used by the six pose models (blazepose detector/lite/full/heavy, movenet lightning/thunder)
+// and the RVM matting model:
 //   conv-like (graph_ops_conv.cpp): Conv2D, _FusedConv2D, DepthwiseConv2dNative,
-//     FusedDepthwiseConv2dNative, MaxPool, Pad, ResizeBilinear, DepthToSpace
-//   tensor (graph_ops_tensor.cpp): Identity, AddV2, Sub, Mul, RealDiv, FloorDiv, SquaredDifference,
-//     Relu, Relu6, Sigmoid, Sqrt, Cast, Reshape, Shape, StridedSlice, Pack, Unpack, ConcatV2,
-//     ExpandDims, Squeeze, ArgMax, GatherNd
+//     FusedDepthwiseConv2dNative, MaxPool, AvgPool, Pad, ResizeBilinear, DepthToSpace,
+//     SpaceToBatchND, BatchToSpaceND
+//   tensor (graph_ops_tensor.cpp): Identity, Add, AddV2, Sub, Mul, RealDiv, FloorDiv, FloorMod,
+//     SquaredDifference, Maximum, Minimum, Equal, Relu, Relu6, Sigmoid, Tanh, Sqrt, Square, Cast,
+//     Reshape, Shape, StridedSlice, Slice, Pack, Unpack, ConcatV2, Split, SplitV, ExpandDims,
+//     Squeeze, BroadcastTo, Mean, ArgMax, GatherNd
+//   control flow (graph_ops_control.cpp): Switch, Merge — TF's v1 conditionals. The branch not
+//     taken carries "dead" values: a step with a dead input is skipped and its outputs are dead,
+//     except Merge, which forwards its live input (as TF's executor does).
 #pragma once
 
 #include <array>
@@ -28,6 +34,7 @@ namespace reenact::pose::detail {
 struct Value {
   at::Tensor t;
   bool nchw = false;  // t is the NCHW (channels-last) view of a TF NHWC tensor
+  bool dead = false;  // on the untaken side of a Switch: no tensor
 };
 
 at::Tensor tf_view(const Value& v);     // the tensor with TF's axis order (a view, no copy)
@@ -45,6 +52,8 @@ class Op {
   // in: one Value per node input; returns one Value per node output.
   virtual std::vector<Value> run(const std::vector<const Value*>& in) const = 0;
   virtual int num_outputs() const { return 1; }
+  // Merge: runs with dead inputs (every other op is skipped and its outputs are dead).
+  virtual bool takes_dead_inputs() const { return false; }
   // Fuses a following elementwise activation; false if this op cannot.
   virtual bool fuse_activation(Activation act) { return false; }
   // Pad: its zero padding {top, bottom, left, right} if it pads only H and W of a 4-D tensor.
@@ -68,6 +77,7 @@ std::unique_ptr<Op> make_op(const OpContext& ctx);
 // Factories by role; each returns nullptr when it does not know the op.
 std::unique_ptr<Op> make_conv_op(const OpContext& ctx);
 std::unique_ptr<Op> make_tensor_op(const OpContext& ctx);
+std::unique_ptr<Op> make_control_op(const OpContext& ctx);
 
 // TF "SAME" padding along one axis: {before, after}, after = total - before (asymmetric for stride 2).
 std::pair<int64_t, int64_t> same_padding(int64_t in, int64_t kernel, int64_t stride, int64_t dilation);

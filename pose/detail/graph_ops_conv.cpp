@@ -212,8 +212,11 @@ class PadOp : public Op {
 class ResizeBilinearOp : public Op {
  public:
   explicit ResizeBilinearOp(const OpContext& ctx) : node_(ctx.node) {
-    size_ = ctx.constant_ints(1, "size");
-    if (size_.size() != 2) fail(node_, "size must hold 2 values [h, w]");
+    if (node_.inputs.size() != 2) fail(node_, "needs 2 inputs (images, size)");
+    if (ctx.constants[1]) {  // else computed at run time (RVM: from downsample_ratio)
+      size_ = ctx.constant_ints(1, "size");
+      if (size_.size() != 2) fail(node_, "size must hold 2 values [h, w]");
+    }
     align_corners_ = node_.attr_bool("align_corners");
     // TF's legacy mode (neither flag) has no half-pixel offset and no torch equivalent.
     if (!align_corners_ && !node_.attr_bool("half_pixel_centers"))
@@ -221,13 +224,81 @@ class ResizeBilinearOp : public Op {
   }
   std::vector<Value> run(const std::vector<const Value*>& in) const override {
     const at::Tensor x = nchw_view(*in[0]);
-    return {from_nchw(at::upsample_bilinear2d(x, size_, align_corners_))};
+    std::vector<int64_t> size = size_;
+    if (size.empty()) {
+      const at::Tensor s = in[1]->t.to(at::kLong).contiguous().reshape({-1});
+      size.assign(s.data_ptr<int64_t>(), s.data_ptr<int64_t>() + s.numel());
+      if (size.size() != 2 || size[0] < 1 || size[1] < 1) fail(node_, "size must be 2 positive values [h, w]");
+    }
+    return {from_nchw(at::upsample_bilinear2d(x, size, align_corners_))};
   }
 
  private:
   NodeDef node_;
-  std::vector<int64_t> size_;
+  std::vector<int64_t> size_;  // empty: from the second input
   bool align_corners_ = false;
+};
+
+// AvgPool: TF averages over the window's pixels inside the image (SAME padding is not counted).
+class AvgPoolOp : public Op {
+ public:
+  explicit AvgPoolOp(const OpContext& ctx) : node_(ctx.node) {
+    require_nhwc(node_);
+    kernel_ = spatial_pair(node_, "ksize", 1);
+    strides_ = spatial_pair(node_, "strides", 1);
+    padding_ = WindowPadding::parse(node_);
+  }
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    at::Tensor x = nchw_view(*in[0]);
+    const std::array<int64_t, 4> p = padding_.resolve(x.size(2), x.size(3), kernel_, strides_, {1, 1});
+    const std::vector<int64_t> k{kernel_.first, kernel_.second}, s{strides_.first, strides_.second};
+    if (!(p[0] || p[1] || p[2] || p[3])) return {from_nchw(at::avg_pool2d(x, k, s))};
+    // Sum over the zero-padded window ÷ the number of real pixels in it.
+    const at::Tensor ones = at::ones({1, 1, x.size(2), x.size(3)}, x.options());
+    const at::Tensor sum = at::avg_pool2d(pad_hw(x, p, 0.0), k, s);
+    const at::Tensor count = at::avg_pool2d(at::constant_pad_nd(ones, {p[2], p[3], p[0], p[1]}, 0.0), k, s);
+    return {from_nchw((sum / count).contiguous(at::MemoryFormat::ChannelsLast))};
+  }
+
+ private:
+  NodeDef node_;
+  std::pair<int64_t, int64_t> kernel_, strides_;
+  WindowPadding padding_;
+};
+
+// SpaceToBatchND / BatchToSpaceND on [B, H, W, C] with a 2-D block: how TF writes a dilated
+// depthwise convolution (pad, fold the dilation into the batch, convolve, unfold, crop).
+class SpaceBatchOp : public Op {
+ public:
+  SpaceBatchOp(const OpContext& ctx, bool to_batch) : node_(ctx.node), to_batch_(to_batch) {}
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    const at::Tensor x = tf_view(*in[0]);
+    const at::Tensor bt = in[1]->t.to(at::kLong).contiguous().reshape({-1});
+    const at::Tensor pt = in[2]->t.to(at::kLong).contiguous().reshape({-1});
+    if (x.dim() != 4 || bt.numel() != 2 || pt.numel() != 4)
+      fail(node_, "only 4-D input with a 2-D block and [2, 2] paddings/crops is supported");
+    const int64_t bh = bt.data_ptr<int64_t>()[0], bw = bt.data_ptr<int64_t>()[1];
+    const int64_t* p = pt.data_ptr<int64_t>();  // {top, bottom, left, right}
+    if (bh < 1 || bw < 1 || p[0] < 0 || p[1] < 0 || p[2] < 0 || p[3] < 0) fail(node_, "bad block or padding");
+    const int64_t b = x.size(0), h = x.size(1), w = x.size(2), c = x.size(3);
+    if (to_batch_) {
+      const at::Tensor padded = at::constant_pad_nd(x, {0, 0, p[2], p[3], p[0], p[1]}, 0.0);
+      const int64_t hp = h + p[0] + p[1], wp = w + p[2] + p[3];
+      if (hp % bh || wp % bw) fail(node_, "the padded size is not a multiple of the block");
+      at::Tensor y = padded.reshape({b, hp / bh, bh, wp / bw, bw, c}).permute({2, 4, 0, 1, 3, 5});
+      return {from_tf(y.reshape({bh * bw * b, hp / bh, wp / bw, c}))};
+    }
+    if (b % (bh * bw)) fail(node_, "the batch is not a multiple of the block");
+    const int64_t n = b / (bh * bw);
+    at::Tensor y = x.reshape({bh, bw, n, h, w, c}).permute({2, 3, 0, 4, 1, 5}).reshape({n, h * bh, w * bw, c});
+    if (p[0] + p[1] > h * bh || p[2] + p[3] > w * bw) fail(node_, "crops exceed the output");
+    y = y.slice(1, p[0], h * bh - p[1]).slice(2, p[2], w * bw - p[3]);
+    return {from_tf(y.contiguous())};
+  }
+
+ private:
+  NodeDef node_;
+  bool to_batch_;
 };
 
 // TF's DepthToSpace is DCR: input channel (i*bs + j)*C + c goes to pixel (y*bs + i, x*bs + j),
@@ -271,6 +342,9 @@ std::unique_ptr<Op> make_conv_op(const OpContext& ctx) {
   if (op == "Pad" || op == "PadV2") return std::make_unique<PadOp>(ctx);
   if (op == "ResizeBilinear") return std::make_unique<ResizeBilinearOp>(ctx);
   if (op == "DepthToSpace") return std::make_unique<DepthToSpaceOp>(ctx);
+  if (op == "AvgPool") return std::make_unique<AvgPoolOp>(ctx);
+  if (op == "SpaceToBatchND") return std::make_unique<SpaceBatchOp>(ctx, true);
+  if (op == "BatchToSpaceND") return std::make_unique<SpaceBatchOp>(ctx, false);
   return nullptr;
 }
 

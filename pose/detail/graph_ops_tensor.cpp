@@ -27,7 +27,7 @@ int64_t normalize_axis(const NodeDef& node, int64_t axis, int64_t rank) {
 // A value that broadcasts the same way in NHWC and NCHW order (a scalar or a single element).
 bool layout_free(const Value& v) { return !v.nchw && v.t.numel() == 1 && v.t.dim() <= 4; }
 
-enum class Binary { kAdd, kSub, kMul, kRealDiv, kFloorDiv, kSquaredDifference, kMaximum, kMinimum };
+enum class Binary { kAdd, kSub, kMul, kRealDiv, kFloorDiv, kFloorMod, kSquaredDifference, kMaximum, kMinimum, kEqual };
 
 class BinaryOp : public Op {
  public:
@@ -60,6 +60,8 @@ class BinaryOp : public Op {
       case Binary::kMul: return at::mul(x, y);
       case Binary::kRealDiv: return at::div(x, y);
       case Binary::kFloorDiv: return at::div(x, y, "floor");
+      case Binary::kFloorMod: return at::remainder(x, y);  // the sign of y, as TF's FloorMod
+      case Binary::kEqual: return at::eq(x, y);
       case Binary::kSquaredDifference: {
         at::Tensor d = at::sub(x, y);
         return d.mul_(d);
@@ -74,7 +76,7 @@ class BinaryOp : public Op {
   Activation activation_ = Activation::kNone;
 };
 
-enum class Unary { kIdentity, kRelu, kRelu6, kSigmoid, kSqrt };
+enum class Unary { kIdentity, kRelu, kRelu6, kSigmoid, kTanh, kSqrt, kSquare };
 
 class UnaryOp : public Op {
  public:
@@ -86,7 +88,9 @@ class UnaryOp : public Op {
       case Unary::kRelu: v.t = at::relu(v.t); break;
       case Unary::kRelu6: v.t = at::clamp(v.t, 0.0, 6.0); break;
       case Unary::kSigmoid: v.t = at::sigmoid(v.t); break;
+      case Unary::kTanh: v.t = at::tanh(v.t); break;
       case Unary::kSqrt: v.t = at::sqrt(v.t); break;
+      case Unary::kSquare: v.t = at::mul(v.t, v.t); break;
     }
     return {v};
   }
@@ -311,6 +315,107 @@ class GatherNdOp : public Op {
   NodeDef node_;
 };
 
+
+// Slice(x, begin, size): size -1 = to the end of the axis.
+class SliceOp : public Op {
+ public:
+  explicit SliceOp(const OpContext& ctx) : node_(ctx.node) {}
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    at::Tensor x = tf_view(*in[0]);
+    const std::vector<int64_t> begin = to_ints(in[1]->t), size = to_ints(in[2]->t);
+    if (begin.size() != size.size() || begin.size() != static_cast<size_t>(x.dim()))
+      fail(node_, "begin and size must have one value per input axis");
+    for (size_t i = 0; i < begin.size(); ++i) {
+      const int64_t n = x.size(static_cast<int64_t>(i));
+      const int64_t b = begin[i], e = size[i] < 0 ? n : b + size[i];
+      if (b < 0 || e > n || e < b) fail(node_, "slice out of range on axis " + std::to_string(i));
+      x = x.slice(static_cast<int64_t>(i), b, e);
+    }
+    return {from_tf(x)};
+  }
+
+ private:
+  NodeDef node_;
+};
+
+// Split(axis, x) into num_split equal parts; SplitV(x, sizes, axis), one size may be -1.
+class SplitOp : public Op {
+ public:
+  SplitOp(const OpContext& ctx, bool sized) : node_(ctx.node), sized_(sized), num_(ctx.node.attr_int("num_split", 1)) {
+    if (num_ < 1) fail(node_, "num_split must be >= 1");
+  }
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    const at::Tensor x = tf_view(sized_ ? *in[0] : *in[1]);
+    const int64_t axis = normalize_axis(node_, to_ints((sized_ ? in[2] : in[0])->t).at(0), x.dim());
+    std::vector<int64_t> sizes;
+    if (sized_) {
+      sizes = to_ints(in[1]->t);
+      int64_t known = 0, unknown = -1;
+      for (size_t i = 0; i < sizes.size(); ++i) {
+        if (sizes[i] < 0) unknown = static_cast<int64_t>(i);
+        else known += sizes[i];
+      }
+      if (unknown >= 0) sizes[unknown] = x.size(axis) - known;
+    } else {
+      if (x.size(axis) % num_) fail(node_, "axis size is not a multiple of num_split");
+      sizes.assign(num_, x.size(axis) / num_);
+    }
+    int64_t total = 0;
+    bool negative = false;
+    for (int64_t s : sizes) total += s, negative = negative || s < 0;
+    if (static_cast<int64_t>(sizes.size()) != num_ || negative || total != x.size(axis))
+      fail(node_, "split sizes do not add up to the axis size");
+    std::vector<Value> out;
+    for (const at::Tensor& t : x.split_with_sizes(sizes, axis)) out.push_back(from_tf(t));
+    return out;
+  }
+  int num_outputs() const override { return static_cast<int>(num_); }
+
+ private:
+  NodeDef node_;
+  bool sized_;
+  int64_t num_;
+};
+
+class BroadcastToOp : public Op {
+ public:
+  explicit BroadcastToOp(const OpContext& ctx) : node_(ctx.node) {}
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    const at::Tensor x = tf_view(*in[0]);
+    const std::vector<int64_t> shape = to_ints(in[1]->t);
+    if (shape.size() < static_cast<size_t>(x.dim())) fail(node_, "the shape has fewer axes than the input");
+    for (size_t i = 0; i < static_cast<size_t>(x.dim()); ++i) {
+      const int64_t a = x.size(static_cast<int64_t>(i)), b = shape[shape.size() - x.dim() + i];
+      if (a != 1 && a != b) fail(node_, "the input does not broadcast to the shape");
+    }
+    return {from_tf(x.expand(shape).contiguous())};
+  }
+
+ private:
+  NodeDef node_;
+};
+
+class MeanOp : public Op {
+ public:
+  explicit MeanOp(const OpContext& ctx) : node_(ctx.node), keep_(ctx.node.attr_bool("keep_dims")) {}
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    const Value& v = *in[0];
+    std::vector<int64_t> axes;
+    const int64_t rank = tf_view(v).dim();
+    for (int64_t a : to_ints(in[1]->t)) axes.push_back(normalize_axis(node_, a, rank));
+    if (v.nchw && keep_) {  // stays NCHW: TF axis → NCHW axis
+      static const int64_t kTfToNchw[4] = {0, 2, 3, 1};
+      for (int64_t& a : axes) a = kTfToNchw[a];
+      return {from_nchw(at::mean(v.t, axes, true))};
+    }
+    return {from_tf(at::mean(tf_view(v), axes, keep_))};
+  }
+
+ private:
+  NodeDef node_;
+  bool keep_;
+};
+
 }  // namespace
 
 std::unique_ptr<Op> make_tensor_op(const OpContext& ctx) {
@@ -320,6 +425,8 @@ std::unique_ptr<Op> make_tensor_op(const OpContext& ctx) {
   if (op == "Mul") return std::make_unique<BinaryOp>(ctx, Binary::kMul);
   if (op == "RealDiv") return std::make_unique<BinaryOp>(ctx, Binary::kRealDiv);
   if (op == "FloorDiv") return std::make_unique<BinaryOp>(ctx, Binary::kFloorDiv);
+  if (op == "FloorMod") return std::make_unique<BinaryOp>(ctx, Binary::kFloorMod);
+  if (op == "Equal") return std::make_unique<BinaryOp>(ctx, Binary::kEqual);
   if (op == "SquaredDifference") return std::make_unique<BinaryOp>(ctx, Binary::kSquaredDifference);
   if (op == "Maximum") return std::make_unique<BinaryOp>(ctx, Binary::kMaximum);
   if (op == "Minimum") return std::make_unique<BinaryOp>(ctx, Binary::kMinimum);
@@ -327,7 +434,14 @@ std::unique_ptr<Op> make_tensor_op(const OpContext& ctx) {
   if (op == "Relu") return std::make_unique<UnaryOp>(ctx, Unary::kRelu);
   if (op == "Relu6") return std::make_unique<UnaryOp>(ctx, Unary::kRelu6);
   if (op == "Sigmoid") return std::make_unique<UnaryOp>(ctx, Unary::kSigmoid);
+  if (op == "Tanh") return std::make_unique<UnaryOp>(ctx, Unary::kTanh);
   if (op == "Sqrt") return std::make_unique<UnaryOp>(ctx, Unary::kSqrt);
+  if (op == "Square") return std::make_unique<UnaryOp>(ctx, Unary::kSquare);
+  if (op == "Slice") return std::make_unique<SliceOp>(ctx);
+  if (op == "Split") return std::make_unique<SplitOp>(ctx, false);
+  if (op == "SplitV") return std::make_unique<SplitOp>(ctx, true);
+  if (op == "BroadcastTo") return std::make_unique<BroadcastToOp>(ctx);
+  if (op == "Mean") return std::make_unique<MeanOp>(ctx);
   if (op == "Cast") return std::make_unique<CastOp>(ctx);
   if (op == "Reshape") return std::make_unique<ReshapeOp>(ctx);
   if (op == "Shape") return std::make_unique<ShapeOp>(ctx);

@@ -44,7 +44,12 @@ std::vector<at::Tensor> GraphPlan::run(const std::vector<at::Tensor>& in) const 
   }
   for (const Step& step : steps) run_step(step, slots);
   std::vector<at::Tensor> result;
-  for (int s : output_slots) result.push_back(tf_view(slots[s]).contiguous());
+  for (size_t k = 0; k < output_slots.size(); ++k) {
+    const Value& v = slots[output_slots[k]];
+    if (v.dead)
+      throw Error(ErrorCode::kModel, "'" + path + "': output '" + outputs[k].name + "' lies on a branch not taken");
+    result.push_back(tf_view(v).contiguous());
+  }
   return result;
 }
 
@@ -52,8 +57,16 @@ std::vector<Value> GraphPlan::run_step(const Step& step, std::vector<Value>& slo
   std::vector<const Value*> args;
   for (int s : step.inputs) args.push_back(&slots[s]);
   std::vector<Value> out;
+  bool dead = false;
+  for (const Value* a : args) dead = dead || a->dead;
   try {
-    out = step.op->run(args);
+    if (dead && !step.op->takes_dead_inputs()) {
+      Value d;
+      d.dead = true;
+      out.assign(step.outputs.size(), d);
+    } else {
+      out = step.op->run(args);
+    }
   } catch (const c10::Error& e) {
     throw Error(ErrorCode::kModel, "'" + path + "': node '" + step.name + "' (" + step.op_name +
                                        ") failed: " + e.what_without_backtrace());

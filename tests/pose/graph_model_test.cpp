@@ -173,6 +173,45 @@ TEST(GraphModelErrors, TruncatedShardIsModelErrorNamingShard) {
   expect_model_error(m.json.string(), {m.bin.string(), "expects"});
 }
 
+// RVM (Robust Video Matting): recurrent, with tf.cond branches on downsample_ratio (Switch/Merge)
+// and dilated depthwise convolutions as SpaceToBatchND/BatchToSpaceND. Two frames of messi5.jpg in a
+// row (the second panned by 12 px) from the first's recurrent state, at ratio 1 (no refiner) and 0.5 (the input
+// resized and the output refined by the fast guided filter); references from
+// scripts/tfjs/rvm_reference.js.
+TEST(GraphModelRvm, MattesTwoFramesInARowAsTfjsDoes) {
+  const GraphModel& model = cached_model("rvm");
+  const fs::path dir = kData / "rvm";
+  for (const char* ratio : {"1", "0.5"}) {
+    std::map<std::string, HostTensor> state;
+    for (const char* name : {"r1i", "r2i", "r3i", "r4i"}) state[name] = HostTensor::from_floats({1, 1, 1, 1}, {0.f});
+    for (int frame = 0; frame < 2; ++frame) {
+      const io::NpyArray bytes = read_npy(dir / ("input_" + std::to_string(frame) + ".npy"));
+      std::vector<float> f(bytes.data.size());
+      for (size_t i = 0; i < f.size(); ++i) f[i] = bytes.data[i] / 255.0f;
+      std::vector<HostTensor> in;
+      for (const TensorSpec& spec : model.inputs()) {
+        if (spec.name == "src") in.push_back(HostTensor::from_floats(bytes.shape, f));
+        else if (spec.name == "downsample_ratio") in.push_back(HostTensor::from_floats({}, {std::stof(ratio)}));
+        else in.push_back(state.at(spec.name));
+      }
+      const std::vector<HostTensor> outs = model.run(in);
+      for (size_t k = 0; k < outs.size(); ++k) {
+        const std::string key = model.outputs()[k].name;
+        if (key[0] == 'r') state[key.substr(0, 2) + "i"] = outs[k];  // r1o → r1i of the next frame
+        const fs::path ref_file = dir / (std::string(ratio) + "_" + std::to_string(frame) + "_" + key + ".npy");
+        if (!fs::exists(ref_file)) continue;  // the folder keeps pha of both frames and fgr of the second
+        const std::vector<float> ref = read_npy(ref_file).to_floats();
+        ASSERT_EQ(outs[k].floats.size(), ref.size()) << key;
+        double max_diff = 0;
+        for (size_t i = 0; i < ref.size(); ++i) max_diff = std::max(max_diff, std::abs(double(outs[k].floats[i]) - ref[i]));
+        std::cout << "[faithfulness] rvm ratio " << ratio << " frame " << frame << " " << key << " max|diff| "
+                  << max_diff << "\n";
+        EXPECT_LE(max_diff, kTolerance) << "ratio " << ratio << " frame " << frame << " " << key;  // both in [0, 1]
+      }
+    }
+  }
+}
+
 TEST(GraphModelErrors, UnknownOpIsModelErrorNamingOpNodeAndFile) {
   ModelCopy m;
   Json j = m.doc();
