@@ -12,6 +12,8 @@
 #include "io/npz.h"
 #include "io/video_reader.h"
 #include "pose/h36m_from_blazepose.h"
+#include "pose/matting.h"
+#include "pose/pose_models.h"
 #include "pose/sides.h"
 #include "pose/tracker.h"
 
@@ -48,6 +50,10 @@ std::vector<TrackedFrame> track_video(const std::string& path, const DatasetOpti
   t.segmentation = true;
   pose::PoseTracker tracker(t, std::move(models));
   mask_scale = std::min(1.0, double(kMaskMaxSide) / std::max(reader.frame_width(), reader.frame_height()));
+  std::optional<pose::VideoMatting> matting;
+  if (options.mask == MaskSource::kRvm)
+    matting.emplace(std::make_shared<const pose::GraphModel>(pose::load_pose_model(
+        options.models_dir.empty() ? pose::default_models_dir() : options.models_dir, "rvm")));
   const int64_t total = options.max_frames > 0 ? std::min(options.max_frames, reader.info().frame_count)
                                                : reader.info().frame_count;
   std::vector<TrackedFrame> out;
@@ -59,6 +65,17 @@ std::vector<TrackedFrame> track_video(const std::string& path, const DatasetOpti
     tf.pts_s = f.pts_s;
     tf.found = p.found && !p.mask.empty();
     if (tf.found) cv::resize(p.mask, tf.small_mask, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
+    if (matting) {  // every frame, found or not: RVM's recurrent state follows the video
+      cv::Mat small;
+      cv::resize(f.bgr, small, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
+      cv::Mat alpha = matting->next(small);
+      if (tf.found) {  // other people stay out: only near the tracked person's own mask
+        cv::Mat near;
+        const int r = std::max(1, int(0.05 * std::max(small.cols, small.rows)));
+        cv::dilate(tf.small_mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
+        tf.small_mask = cv::min(alpha, near);
+      }
+    }
     p.mask.release();
     poses.push_back(std::move(p));
     out.push_back(std::move(tf));
@@ -142,6 +159,14 @@ const T* typed(const NpyArray& a) {
 }
 
 }  // namespace
+
+MaskSource parse_mask_source(const std::string& name) {
+  if (name == "blazepose") return MaskSource::kBlazePose;
+  if (name == "rvm") return MaskSource::kRvm;
+  throw Error(ErrorCode::kUsage, "unknown mask source '" + name + "': use blazepose or rvm");
+}
+
+const char* to_string(MaskSource source) { return source == MaskSource::kRvm ? "rvm" : "blazepose"; }
 
 std::vector<int> PersonDataset::indices(bool held_out, int person) const {
   std::vector<int> out;

@@ -64,8 +64,17 @@ struct PersonDataset {
   std::vector<int> indices(bool held_out, int person = -1) const;  // person -1: all
 };
 
+// Where the person mask comes from: BlazePose's segmentation (the tracked person only, 0/255) or
+// RVM's alpha matte (pose/matting.h: soft edges, hair; every person in the picture, so it is kept
+// only inside the tracked person's BlazePose mask dilated by 5 % of the frame's longer side).
+enum class MaskSource { kBlazePose, kRvm };
+MaskSource parse_mask_source(const std::string& name);  // "blazepose" | "rvm"; Error(kUsage)
+const char* to_string(MaskSource source);
+
 struct DatasetOptions {
   int crop_size = 256;             // pixels; must equal the model's network.resolution
+  MaskSource mask = MaskSource::kBlazePose;
+  std::string models_dir;          // the RVM model's folder; empty = pose::default_models_dir()
   CropOptions crop;
   double held_out_fraction = 0.15; // last part of each video, by time
   double gap_s = 1.0;              // dropped before the held-out part

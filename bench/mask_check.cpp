@@ -165,16 +165,19 @@ int main(int argc, char** argv) {
       matte.flicker += cv::countNonZero((it.rvm ^ prev_r) & roi) / ar, ++matte.flicker_n;
     }
     prev_b = it.blaze, prev_r = it.rvm;
-    if (!png.empty() && shown < 4 && i % 40 == 0) {  // a few rows: frame | reference | BlazePose | RVM
-      auto crop = [&](const cv::Mat& m) {
+    if (!png.empty() && shown < 4 && i % 50 == 0) {  // a few rows: frame | reference | BlazePose | RVM
+      auto crop = [&](const cv::Mat& m) {  // the box, letterboxed into 120 x 200 on grey
         cv::Mat c = m(it.box).clone();
         if (c.channels() == 1) cv::cvtColor(c, c, cv::COLOR_GRAY2BGR);
-        cv::resize(c, c, {int(160.0 * it.box.width / it.box.height), 160});
-        return c;
+        const double f = std::min(120.0 / c.cols, 200.0 / c.rows);
+        cv::resize(c, c, {std::max(1, int(c.cols * f)), std::max(1, int(c.rows * f))}, 0, 0, cv::INTER_AREA);
+        cv::Mat panel(200, 120, CV_8UC3, cv::Scalar(128, 128, 128));
+        c.copyTo(panel(cv::Rect((120 - c.cols) / 2, (200 - c.rows) / 2, c.cols, c.rows)));
+        return panel;
       };
       cv::Mat row;
       cv::hconcat(std::vector<cv::Mat>{crop(it.small), crop(ref), crop(it.blaze), crop(it.rvm)}, row);
-      if (grid.empty() || grid.cols == row.cols) grid.push_back(row), ++shown;
+      grid.push_back(row), ++shown;
     }
   }
   if (!png.empty() && !grid.empty()) cv::imwrite(png, grid);

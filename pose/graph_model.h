@@ -1,6 +1,7 @@
 // GraphModel: runs a TF.js graph model (model.json + .bin weight shards, as written by
 // tensorflowjs_converter) on ATen, op for op as TF.js executes it. Used for the BlazePose detector,
-// BlazePose lite/full/heavy landmark models and MoveNet (pose/detail/graph_ops.h lists the ops).
+// BlazePose lite/full/heavy landmark models, MoveNet and the RVM matting model (pose/detail/graph_ops.h
+// lists the ops; RVM's tf.cond branches run as TF's Switch/Merge with dead values).
 //
 // Inputs and outputs are exactly what TF.js's GraphModel.execute takes and returns: inputs NHWC in
 // signature input order (float32 images, int32 for MoveNet), outputs in signature output order

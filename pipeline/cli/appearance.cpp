@@ -27,7 +27,7 @@ namespace fs = std::filesystem;
 
 struct DatasetCliOptions {
   std::vector<std::string> inputs;
-  std::string out, model = "full", models_dir, config;
+  std::string out, model = "full", models_dir, config, mask = "blazepose";
   int size = 128;
   double held_out = 0.15, gap_s = 1.0, margin = 1.3;
   int64_t max_frames = 0;
@@ -70,6 +70,8 @@ int run_dataset(const DatasetCliOptions& o, const GlobalOptions& global) {
   d.crop.margin = o.margin;
   d.max_frames = o.max_frames;
   d.strict = o.strict;
+  d.mask = appearance::parse_mask_source(o.mask);
+  d.models_dir = o.models_dir;
   d.validate();
   const pose::PoseConfig config = o.config.empty() ? pose::PoseConfig{} : pose::read_pose_config(o.config);
   fit_threads_to_load();
@@ -118,6 +120,8 @@ void add_appearance(CLI::App& app, const GlobalOptions& global, Run& run) {
   d->add_option("--gap", o->gap_s, "Seconds dropped before the held-out part")->capture_default_str();
   d->add_option("--margin", o->margin, "Crop side / longer side of the keypoints' box")->capture_default_str();
   d->add_option("--model", o->model, "Landmark model: lite, full, heavy")->capture_default_str();
+  d->add_option("--mask", o->mask, "Person mask: blazepose (its segmentation) or rvm (RVM's matte, near the tracked "
+                                   "person; README: bench/mask_check)")->capture_default_str();
   d->add_option("--config", o->config, "Pose settings (YAML, configs/pose/default.yaml)");
   d->add_option("--max-frames", o->max_frames, "Per video, stop after this many frames (0 = all)");
   d->add_flag("--strict", o->strict, "A damaged video (fewer frames than its header says, corrupt packets) is an "

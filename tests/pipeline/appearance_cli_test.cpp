@@ -78,6 +78,27 @@ TEST(AppearanceCli, DatasetHoldsNumpyReadableCropsSplitByTimeWithAGap) {
   EXPECT_EQ(py.out, "(32, 32, 3) (32, 32) (17, 3) (33, 3) True True\n") << py.err;
 }
 
+// RVM's matte instead of BlazePose's mask: another mask of the same person (close in area and
+// overlap, not the same pixels), and a clear usage error for an unknown source.
+TEST(AppearanceCli, RvmMaskCoversTheTrackedPerson) {
+  test::TempDir tmp;
+  build_dataset(tmp);
+  const auto r = run("appearance dataset " + shell_quote(test::data_file(kVideo)) +
+                     " --max-frames 70 --size 32 --mask rvm -o " + shell_quote(tmp.file("rvm.npz")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto py = test::run_command("/usr/bin/python3 -c " + shell_quote(
+      "import numpy as np; b = np.load('" + tmp.file("d32.npz") + "')['masks'] / 255.0;"
+      " m = np.load('" + tmp.file("rvm.npz") + "')['masks'] / 255.0;"
+      " ratio = m.sum() / b.sum(); iou = ((m > 0.5) & (b > 0.5)).sum() / ((m > 0.5) | (b > 0.5)).sum();"
+      " print(m.shape == b.shape, 0.7 < ratio < 1.4, 0.7 < iou < 0.999, ratio, iou)"));
+  EXPECT_EQ(py.out.substr(0, 15), "True True True ") << py.out << py.err;
+  const auto bad = run("appearance dataset " + shell_quote(test::data_file(kVideo)) + " --mask matte -o " +
+                       shell_quote(tmp.file("x.npz")));
+  EXPECT_EQ(bad.exit_code, 2) << bad.err;
+  EXPECT_NE(bad.err.find("blazepose or rvm"), std::string::npos) << bad.err;
+  EXPECT_FALSE(fs::exists(tmp.file("x.npz")));
+}
+
 // One test for the whole chain (each ctest process would otherwise rebuild the data and models).
 TEST(AppearanceCli, TrainsResumesFineTunesRendersAndEvaluates) {
   test::TempDir tmp;
