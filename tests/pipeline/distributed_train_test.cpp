@@ -54,8 +54,12 @@ Setup& setup() {
 }
 
 // `reenact ARGS` as one process with 2 threads, or as N processes of 1 thread on loopback.
+// One thread per process on both sides: what is compared is the gradient averaging, not the thread
+// count. With 2 threads torch's intra-op reductions add in another order, and on some CPUs (an Intel
+// Xeon with AMX here) 12 Adam steps of the appearance net then move a weight by 4e-3 — exactly as far
+// as 1 vs 2 threads in a single process do.
 test::CommandResult launch(int processes, const std::string& dir, const std::string& args, int port) {
-  if (processes == 1) return test::run_command("OMP_WAIT_POLICY=passive " + bin() + " --threads 2" + args);
+  if (processes == 1) return test::run_command("OMP_WAIT_POLICY=passive " + bin() + " --threads 1" + args);
   return test::run_command("cd " + shell_quote(dir) + " && MASTER_PORT=" + std::to_string(port) + " THREADS=1 " +
                            launcher() + " " + std::to_string(processes) + " " + bin() + args);
 }
