@@ -156,25 +156,35 @@ class ConvOp : public Op {
   Activation activation_ = Activation::kNone;
 };
 
-class MaxPoolOp : public Op {
- public:
-  explicit MaxPoolOp(const OpContext& ctx) : node_(ctx.node) {
+// MaxPool and AvgPool: window, strides and padding from the node's attributes.
+class PoolOp : public Op {
+ protected:
+  explicit PoolOp(const OpContext& ctx) : node_(ctx.node) {
     require_nhwc(node_);
     kernel_ = spatial_pair(node_, "ksize", 1);
     strides_ = spatial_pair(node_, "strides", 1);
     padding_ = WindowPadding::parse(node_);
   }
-  std::vector<Value> run(const std::vector<const Value*>& in) const override {
-    at::Tensor x = nchw_view(*in[0]);
-    const std::array<int64_t, 4> p = padding_.resolve(x.size(2), x.size(3), kernel_, strides_, {1, 1});
-    if (p[0] || p[1] || p[2] || p[3]) x = pad_hw(x, p, -std::numeric_limits<double>::infinity());
-    return {from_nchw(at::max_pool2d(x, {kernel_.first, kernel_.second}, {strides_.first, strides_.second}))};
+  std::array<int64_t, 4> padding_of(const at::Tensor& x) const {
+    return padding_.resolve(x.size(2), x.size(3), kernel_, strides_, {1, 1});
   }
+  std::vector<int64_t> kernel() const { return {kernel_.first, kernel_.second}; }
+  std::vector<int64_t> strides() const { return {strides_.first, strides_.second}; }
 
- private:
   NodeDef node_;
   std::pair<int64_t, int64_t> kernel_, strides_;
   WindowPadding padding_;
+};
+
+class MaxPoolOp : public PoolOp {
+ public:
+  explicit MaxPoolOp(const OpContext& ctx) : PoolOp(ctx) {}
+  std::vector<Value> run(const std::vector<const Value*>& in) const override {
+    at::Tensor x = nchw_view(*in[0]);
+    const std::array<int64_t, 4> p = padding_of(x);
+    if (p[0] || p[1] || p[2] || p[3]) x = pad_hw(x, p, -std::numeric_limits<double>::infinity());
+    return {from_nchw(at::max_pool2d(x, kernel(), strides()))};
+  }
 };
 
 // Pad / PadV2 with constant paddings [rank, 2] in TF axis order; heavy pads the channel axis too.
@@ -240,30 +250,19 @@ class ResizeBilinearOp : public Op {
 };
 
 // AvgPool: TF averages over the window's pixels inside the image (SAME padding is not counted).
-class AvgPoolOp : public Op {
+class AvgPoolOp : public PoolOp {
  public:
-  explicit AvgPoolOp(const OpContext& ctx) : node_(ctx.node) {
-    require_nhwc(node_);
-    kernel_ = spatial_pair(node_, "ksize", 1);
-    strides_ = spatial_pair(node_, "strides", 1);
-    padding_ = WindowPadding::parse(node_);
-  }
+  explicit AvgPoolOp(const OpContext& ctx) : PoolOp(ctx) {}
   std::vector<Value> run(const std::vector<const Value*>& in) const override {
     at::Tensor x = nchw_view(*in[0]);
-    const std::array<int64_t, 4> p = padding_.resolve(x.size(2), x.size(3), kernel_, strides_, {1, 1});
-    const std::vector<int64_t> k{kernel_.first, kernel_.second}, s{strides_.first, strides_.second};
-    if (!(p[0] || p[1] || p[2] || p[3])) return {from_nchw(at::avg_pool2d(x, k, s))};
+    const std::array<int64_t, 4> p = padding_of(x);
+    if (!(p[0] || p[1] || p[2] || p[3])) return {from_nchw(at::avg_pool2d(x, kernel(), strides()))};
     // Sum over the zero-padded window ÷ the number of real pixels in it.
     const at::Tensor ones = at::ones({1, 1, x.size(2), x.size(3)}, x.options());
-    const at::Tensor sum = at::avg_pool2d(pad_hw(x, p, 0.0), k, s);
-    const at::Tensor count = at::avg_pool2d(at::constant_pad_nd(ones, {p[2], p[3], p[0], p[1]}, 0.0), k, s);
+    const at::Tensor sum = at::avg_pool2d(pad_hw(x, p, 0.0), kernel(), strides());
+    const at::Tensor count = at::avg_pool2d(at::constant_pad_nd(ones, {p[2], p[3], p[0], p[1]}, 0.0), kernel(), strides());
     return {from_nchw((sum / count).contiguous(at::MemoryFormat::ChannelsLast))};
   }
-
- private:
-  NodeDef node_;
-  std::pair<int64_t, int64_t> kernel_, strides_;
-  WindowPadding padding_;
 };
 
 // SpaceToBatchND / BatchToSpaceND on [B, H, W, C] with a 2-D block: how TF writes a dilated

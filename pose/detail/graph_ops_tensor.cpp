@@ -24,6 +24,9 @@ int64_t normalize_axis(const NodeDef& node, int64_t axis, int64_t rank) {
   return axis < 0 ? axis + rank : axis;
 }
 
+// TF's NHWC axis → the same axis of the NCHW view.
+constexpr int64_t kTfToNchw[4] = {0, 2, 3, 1};
+
 // A value that broadcasts the same way in NHWC and NCHW order (a scalar or a single element).
 bool layout_free(const Value& v) { return !v.nchw && v.t.numel() == 1 && v.t.dim() <= 4; }
 
@@ -224,7 +227,6 @@ class ConcatOp : public Op {
     for (size_t i = 0; i + 1 < in.size(); ++i) ts.push_back(all_nchw ? in[i]->t : tf_view(*in[i]));
     const int64_t axis = normalize_axis(node_, axis_tf, ts[0].dim());
     if (all_nchw) {
-      static const int64_t kTfToNchw[4] = {0, 2, 3, 1};
       return {from_nchw(at::cat(ts, kTfToNchw[axis]))};
     }
     return {from_tf(at::cat(ts, axis))};
@@ -404,7 +406,6 @@ class MeanOp : public Op {
     const int64_t rank = tf_view(v).dim();
     for (int64_t a : to_ints(in[1]->t)) axes.push_back(normalize_axis(node_, a, rank));
     if (v.nchw && keep_) {  // stays NCHW: TF axis → NCHW axis
-      static const int64_t kTfToNchw[4] = {0, 2, 3, 1};
       for (int64_t& a : axes) a = kTfToNchw[a];
       return {from_nchw(at::mean(v.t, axes, true))};
     }
