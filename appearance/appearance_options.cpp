@@ -84,6 +84,8 @@ void ObjectiveOptions::validate() const {
   require(regressor_clamp > 0, "objective.regressor_clamp", regressor_clamp, "must be > 0");
   require(regressor_steps >= 0, "objective.regressor_steps", regressor_steps, "must be >= 0");
   require(regressor_lr > 0, "objective.regressor_lr", regressor_lr, "must be > 0");
+  require(look_weight >= 0, "objective.look_weight", look_weight, "must be >= 0");
+  require(look_pairs >= 1 && look_pairs <= 256, "objective.look_pairs", look_pairs, "must be in [1, 256]");
 }
 
 void TrainingOptions::validate() const {
@@ -153,6 +155,8 @@ AppearanceOptions parse_appearance_options(const std::string& yaml_text, const s
     c.read("regressor_clamp", b.regressor_clamp);
     c.read("regressor_steps", b.regressor_steps);
     c.read("regressor_lr", b.regressor_lr);
+    c.read("look_weight", b.look_weight);
+    c.read("look_pairs", b.look_pairs);
     c.reject_unknown();
   }
   if (const YAML::Node n = in.child("training")) {
@@ -213,7 +217,8 @@ std::string to_yaml(const AppearanceOptions& o) {
     << YAML::Value << b.gamma_kl_init << YAML::Key << "kl_start_step" << YAML::Value << b.kl_start_step << YAML::Key
     << "regressor_weight" << YAML::Value << b.regressor_weight << YAML::Key << "regressor_clamp" << YAML::Value
     << b.regressor_clamp << YAML::Key << "regressor_steps" << YAML::Value << b.regressor_steps << YAML::Key
-    << "regressor_lr" << YAML::Value << b.regressor_lr << YAML::EndMap;
+    << "regressor_lr" << YAML::Value << b.regressor_lr << YAML::Key << "look_weight" << YAML::Value << b.look_weight
+    << YAML::Key << "look_pairs" << YAML::Value << b.look_pairs << YAML::EndMap;
   const TrainingOptions& t = o.training;
   y << YAML::Key << "training" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "steps" << YAML::Value << t.steps << YAML::Key << "batch" << YAML::Value << t.batch << YAML::Key

@@ -59,6 +59,12 @@ struct ObjectiveOptions {
   double regressor_clamp = 1.2;    // (official: 4 and 1.2; L_reg in crop-normalised coordinates)
   int regressor_steps = 5;         // the regressor's own Adam steps per iteration
   double regressor_lr = 1e-3;
+  // The look term (appearance/look_loss.h, beyond the paper): look_pairs of the batch's appearance
+  // codes are also decoded with the stickman of another person's frame, and that render's colours
+  // per body part are pulled towards the appearance image's, with this weight. 0 = off (the
+  // official objective); it needs two or more people in the data.
+  double look_weight = 0;
+  int look_pairs = 4;              // at most training.batch are used
   void validate() const;
 };
 

@@ -4,6 +4,7 @@
 #include <torch/serialize.h>
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 #include <filesystem>
 #include <sstream>
@@ -11,6 +12,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "appearance/detail/batch.h"
+#include "appearance/look_loss.h"
 #include "appearance/perceptual_loss.h"
 #include "io/error.h"
 
@@ -21,16 +23,22 @@ namespace F = torch::nn::functional;
 using Clock = std::chrono::steady_clock;
 
 struct Losses {
-  torch::Tensor total, l1, perceptual, alpha, kl, regressor;
+  torch::Tensor total, l1, perceptual, alpha, kl, regressor, look;
 };
 
-// The renderer's output composited over grey, and the truth masked the same way: the person's
-// pixels are what is judged; the background is the compositor's business.
+// The renderer's output composited over grey, [0, 1] RGB.
+torch::Tensor over_grey(const torch::Tensor& out) {
+  const torch::Tensor rgb = (out.narrow(1, 0, 3) + 1) / 2;
+  if (out.size(1) == 3) return rgb;
+  const torch::Tensor alpha = torch::sigmoid(out.narrow(1, 3, 1));
+  return alpha * rgb + (1 - alpha) * 0.5;
+}
+
+// The output over grey, and the truth masked the same way: the person's pixels are what is
+// judged; the background is the compositor's business.
 std::pair<torch::Tensor, torch::Tensor> composites(const torch::Tensor& out, const torch::Tensor& truth,
                                                    const torch::Tensor& mask) {
-  const torch::Tensor rgb = (out.narrow(1, 0, 3) + 1) / 2;
-  const torch::Tensor alpha = out.size(1) > 3 ? torch::sigmoid(out.narrow(1, 3, 1)) : torch::ones_like(mask);
-  return {alpha * rgb + (1 - alpha) * 0.5, mask * (truth + 1) / 2 + (1 - mask) * 0.5};
+  return {over_grey(out), mask * (truth + 1) / 2 + (1 - mask) * 0.5};
 }
 
 std::string history_csv(const std::vector<StepRecord>& h) {
@@ -50,7 +58,7 @@ std::vector<StepRecord> parse_history(const std::string& csv) {
     char c;
     std::istringstream l(line);
     l >> r.step >> c >> r.lr >> c >> r.loss >> c >> r.l1 >> c >> r.perceptual >> c >> r.alpha >> c >> r.kl >> c >>
-        r.regressor >> c >> r.gamma_kl >> c >> r.test_l1 >> c >> r.seconds;
+        r.regressor >> c >> r.look >> c >> r.gamma_kl >> c >> r.test_l1 >> c >> r.seconds;
     if (l) h.push_back(r);
   }
   return h;
@@ -156,15 +164,32 @@ cv::Mat preview_grid(AppearanceModel& model, const detail::PairBatch& b) {
   return grid;
 }
 
+// The look term's swaps for one step, drawn over the whole batch (so every process draws the same):
+// {k, j} = decode pair k's appearance code with the stickman of pair j's target, a frame of another
+// person. At most `count`, each k once; none when the batch holds one person only.
+std::vector<std::pair<int, int>> draw_look_swaps(const PersonDataset& data, const std::vector<std::pair<int, int>>& pairs,
+                                                 int count, std::mt19937_64& rng) {
+  std::vector<std::pair<int, int>> swaps;
+  const int n = static_cast<int>(pairs.size());
+  for (int k = 0; k < n && static_cast<int>(swaps.size()) < count; ++k) {
+    std::vector<int> others;
+    for (int j = 0; j < n; ++j)
+      if (data.frames[pairs[j].first].person != data.frames[pairs[k].second].person) others.push_back(j);
+    if (others.empty()) continue;
+    swaps.emplace_back(k, others[std::uniform_int_distribution<size_t>(0, others.size() - 1)(rng)]);
+  }
+  return swaps;
+}
+
 }  // namespace
 
-std::string csv_header() { return "step,lr,loss,l1,perceptual,alpha_bce,kl,regressor,gamma_kl,test_l1,seconds"; }
+std::string csv_header() { return "step,lr,loss,l1,perceptual,alpha_bce,kl,regressor,look,gamma_kl,test_l1,seconds"; }
 
 std::string csv_row(const StepRecord& r, int precision) {
   std::ostringstream s;
   s.precision(precision);
   s << r.step << "," << r.lr << "," << r.loss << "," << r.l1 << "," << r.perceptual << "," << r.alpha << "," << r.kl
-    << "," << r.regressor << "," << r.gamma_kl << "," << r.test_l1 << "," << r.seconds;
+    << "," << r.regressor << "," << r.look << "," << r.gamma_kl << "," << r.test_l1 << "," << r.seconds;
   return s.str();
 }
 
@@ -207,6 +232,13 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   const TrainingOptions& t = o.training;
   const ObjectiveOptions& obj = o.objective;
   const bool branch = o.network.appearance_branch;
+  const std::vector<int> train_frames = data.indices(false);
+  const bool several_people = std::any_of(train_frames.begin(), train_frames.end(), [&](int f) {
+    return data.frames[f].person != data.frames[train_frames.front()].person;
+  });
+  const bool look_on = branch && obj.look_weight > 0 && several_people;
+  if (branch && obj.look_weight > 0 && !several_people)
+    spdlog::warn("objective.look_weight = {}: the data holds one person, so the look term is off", obj.look_weight);
   detail::PairSampler sampler(data);
   const PerceptualLoss perceptual(obj, settings.models_dir);
   model.net->train();
@@ -288,6 +320,14 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         a.appearance_stretch = {u(rng), u(rng)};
       }
     }
+    const std::vector<std::pair<int, int>> swaps =
+        look_on ? draw_look_swaps(data, pairs, std::min(obj.look_pairs, t.batch), rng) : std::vector<std::pair<int, int>>{};
+    // This process's swaps: the code of a local pair, the stickman of any pair's target.
+    std::vector<int64_t> swap_codes;
+    std::vector<std::pair<int, int>> swap_partners;
+    std::vector<detail::Augment> swap_aug;
+    for (const auto& [k, j] : swaps)
+      if (k >= lo && k < hi) swap_codes.push_back(k - lo), swap_partners.push_back(pairs[j]), swap_aug.push_back(aug[j]);
     pairs = std::vector<std::pair<int, int>>(pairs.begin() + lo, pairs.begin() + hi);
     aug = std::vector<detail::Augment>(aug.begin() + lo, aug.begin() + hi);
     const detail::PairBatch b = make_pair_batch(data, pairs, aug, o.stickman);
@@ -318,7 +358,8 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     }
     // 3. the renderer
     optimizer.zero_grad();
-    const torch::Tensor out = model.net->decode(b.target_stickman, branch ? q.sample(eps) : q.sample(false));
+    const std::vector<torch::Tensor> z = branch ? q.sample(eps) : q.sample(false);
+    const torch::Tensor out = model.net->decode(b.target_stickman, z);
     const auto [pred, truth] = composites(out, b.target, b.target_mask);
     Losses L;
     L.l1 = (pred - truth).abs().mean();
@@ -327,7 +368,25 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
                               : torch::zeros({});
     L.kl = branch ? q.kl().mean() : torch::zeros({});
     L.regressor = torch::zeros({});
+    L.look = torch::zeros({});
     L.total = obj.l1_weight * L.l1 + L.perceptual + obj.alpha_weight * L.alpha;
+    if (!swaps.empty()) {
+      // Sum over this process's swaps / all swaps / share: after the (· share) below, the processes'
+      // gradients add up to the whole batch's mean, as for the other terms.
+      torch::Tensor sum = torch::zeros({});
+      if (!swap_codes.empty()) {
+        const torch::Tensor idx = torch::tensor(swap_codes, torch::kLong);
+        std::vector<torch::Tensor> zs;
+        for (const torch::Tensor& zk : z) zs.push_back(zk.index_select(0, idx));
+        const torch::Tensor partner = make_pair_batch(data, swap_partners, swap_aug, o.stickman).target_stickman;
+        const torch::Tensor render = over_grey(model.net->decode(partner, zs));
+        const torch::Tensor app = (b.appearance.index_select(0, idx) + 1) / 2;
+        const torch::Tensor app_parts = b.appearance_stickman.index_select(0, idx) * b.appearance_mask.index_select(0, idx);
+        sum = look_loss(render, partner, app, app_parts).sum();
+      }
+      L.look = sum / (static_cast<double>(swaps.size()) * share);
+      L.total = L.total + obj.look_weight * L.look;
+    }
     if (branch && step >= obj.kl_start_step) L.total = L.total + model.gamma_kl * L.kl;
     if (branch && obj.regressor_weight > 0) {
       // The adversary reads the appearance frame's code and is judged against that frame's own
@@ -346,7 +405,8 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     // The step's numbers over the whole batch (each process's share summed), and whether any
     // process has run out of time (then all stop before the next step).
     std::vector<double> numbers = {L.total.item<double>(), L.l1.item<double>(), L.perceptual.item<double>(),
-                                   L.alpha.item<double>(), L.kl.item<double>(), L.regressor.item<double>()};
+                                   L.alpha.item<double>(), L.kl.item<double>(), L.regressor.item<double>(),
+                                   L.look.item<double>()};
     if (par.world > 1) {
       for (double& v : numbers) v *= share;
       const bool stop = (settings.minutes > 0 && elapsed_s() >= settings.minutes * 60) ||
@@ -363,7 +423,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     model.steps_trained = step;
 
     acc.loss += numbers[0], acc.l1 += numbers[1], acc.perceptual += numbers[2];
-    acc.alpha += numbers[3], acc.kl += kl, acc.regressor += numbers[5], ++acc_n;
+    acc.alpha += numbers[3], acc.kl += kl, acc.regressor += numbers[5], acc.look += numbers[6], ++acc_n;
     if (callbacks.progress && main_process) callbacks.progress(step, t.steps);
     const bool last = step == t.steps;
     const bool evaluate = t.eval_every > 0 && (step % t.eval_every == 0 || last);
@@ -371,7 +431,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       StepRecord r;
       r.step = step, r.lr = lr, r.gamma_kl = model.gamma_kl, r.seconds = seconds_before + elapsed_s();
       r.loss = acc.loss / acc_n, r.l1 = acc.l1 / acc_n, r.perceptual = acc.perceptual / acc_n;
-      r.alpha = acc.alpha / acc_n, r.kl = acc.kl / acc_n, r.regressor = acc.regressor / acc_n;
+      r.alpha = acc.alpha / acc_n, r.kl = acc.kl / acc_n, r.regressor = acc.regressor / acc_n, r.look = acc.look / acc_n;
       if (evaluate && main_process) r.test_l1 = held_out_l1(model, data, 48);
       history.push_back(r);
       acc = StepRecord{}, acc_n = 0;

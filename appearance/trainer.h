@@ -7,6 +7,8 @@
 //      − regressor_weight·min(L_reg, clamp), on the composite over grey (RGB where alpha says
 //      person, the truth masked likewise); the regressor term's gradient reaches the appearance
 //      encoder (the official code computed it under no_grad, so it did nothing)
+//      + look_weight·look on look_pairs codes decoded with another person's stickman (off by
+//      default; appearance/look_loss.h)
 //   4. dual step γ <- max(0, γ + η (KL − I_KL))
 // Deterministic: batch choice, augmentation, dropout and ε come from (seed, step), so a resumed
 // run continues exactly as an uninterrupted one.
@@ -38,6 +40,7 @@ struct StepRecord {
   double lr = 0;
   double loss = 0;           // the optimised loss, mean over the steps since the last record
   double l1 = 0, perceptual = 0, alpha = 0, kl = 0, regressor = 0;
+  double look = 0;           // the look term on swapped renders (0 when it is off)
   double gamma_kl = 0;
   double test_l1 = -1;       // held-out masked-composite L1 (-1: not evaluated at this record)
   double seconds = 0;        // since the run (all sittings) started

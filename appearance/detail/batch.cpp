@@ -87,19 +87,19 @@ torch::Tensor joints_tensor(const std::vector<BodyKeypoints>& joints, int size) 
 PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair<int, int>>& pairs,
                           const std::vector<Augment>& augment, const StickmanOptions& stickman) {
   const int S = data.crop_size;
-  std::vector<cv::Mat> target, mask, target_stick, appearance, appearance_stick;
+  std::vector<cv::Mat> target, mask, target_stick, appearance, appearance_stick, appearance_mask;
   std::vector<BodyKeypoints> target_joints, appearance_joints;
   for (size_t b = 0; b < pairs.size(); ++b) {
     const PersonFrame& t = data.frames[pairs[b].first];
     const PersonFrame& a = data.frames[pairs[b].second];
     const Augment& g = augment[b];
     // New buffers for every change: the dataset's frames are shared and must stay as they are.
-    cv::Mat ti = t.image, tm = t.mask, ai = a.image;
+    cv::Mat ti = t.image, tm = t.mask, ai = a.image, am = a.mask;
     BodyKeypoints tj = t.joints, aj = a.joints;
     if (g.flip) {
-      cv::Mat fi, fm, fa;
-      cv::flip(ti, fi, 1), cv::flip(tm, fm, 1), cv::flip(ai, fa, 1);
-      ti = fi, tm = fm, ai = fa;
+      cv::Mat fi, fm, fa, fam;
+      cv::flip(ti, fi, 1), cv::flip(tm, fm, 1), cv::flip(ai, fa, 1), cv::flip(am, fam, 1);
+      ti = fi, tm = fm, ai = fa, am = fam;
       tj = tj.mirrored(S), aj = aj.mirrored(S);
     }
     if (g.target_stretch != Eigen::Vector2f(1, 1)) {
@@ -107,7 +107,7 @@ PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair
       tj = stretched(tj, g.target_stretch, S);
     }
     if (g.appearance_stretch != Eigen::Vector2f(1, 1)) {
-      ai = stretched(ai, g.appearance_stretch, cv::INTER_LINEAR);
+      ai = stretched(ai, g.appearance_stretch, cv::INTER_LINEAR), am = stretched(am, g.appearance_stretch, cv::INTER_LINEAR);
       aj = stretched(aj, g.appearance_stretch, S);
     }
     if (g.hue_deg != 0) ti = hue_turned(ti, g.hue_deg), ai = hue_turned(ai, g.hue_deg);
@@ -117,7 +117,7 @@ PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair
       ai.convertTo(ca, CV_8UC3, g.gain, g.offset * 255);
       ti = ci, ai = ca;
     }
-    target.push_back(ti), mask.push_back(tm), appearance.push_back(ai);
+    target.push_back(ti), mask.push_back(tm), appearance.push_back(ai), appearance_mask.push_back(am);
     target_stick.push_back(draw_stickman(tj, S, stickman));
     appearance_stick.push_back(draw_stickman(aj, S, stickman));
     target_joints.push_back(tj);
@@ -125,7 +125,7 @@ PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair
   }
   return {image_tensor(target), mask_tensor(mask), stickman_tensor(target_stick), joints_tensor(target_joints, S),
           image_tensor(appearance), stickman_tensor(appearance_stick),
-          joints_tensor(appearance_joints, S)};
+          joints_tensor(appearance_joints, S), mask_tensor(appearance_mask)};
 }
 
 }  // namespace reenact::appearance::detail

@@ -23,6 +23,7 @@ struct PairBatch {
   torch::Tensor appearance;       // [B, 3, S, S]
   torch::Tensor appearance_stickman;
   torch::Tensor appearance_joints;  // [B, 34]: what the adversarial regressor must not read from the code
+  torch::Tensor appearance_mask;    // [B, 1, S, S]: where the look term reads the appearance's colours
 };
 
 // The training frames of each person, and for a frame the training frames of its person that are

@@ -44,6 +44,8 @@ objective:
   regressor_clamp: 0.02  # (official: 1.2; see the top)
   regressor_steps: 5     # the regressor's own Adam steps per iteration (official: 5)
   regressor_lr: 1.0e-3   # (official)
+  look_weight: 0         # the look term on swapped renders (appearance/look_loss.h; look.yaml turns it on)
+  look_pairs: 4          # codes per batch also decoded with another person's stickman (when look_weight > 0)
 
 training:
   steps: 2000            # ~60 min on 2 cores (bench/appearance_bench)

@@ -38,6 +38,8 @@ objective:
   regressor_clamp: 1.2   # (official: 1.2)
   regressor_steps: 5     # the regressor's own Adam steps per iteration (official: 5)
   regressor_lr: 1.0e-3   # (official)
+  look_weight: 0         # the look term on swapped renders (appearance/look_loss.h; not in the paper: 0 = off)
+  look_pairs: 4          # codes per batch also decoded with another person's stickman (when look_weight > 0)
 
 training:
   steps: 150000          # official schedule

@@ -57,8 +57,9 @@ void write_logs(const std::vector<StepRecord>& h, const TrainAppearanceOptions& 
   std::vector<PlotPanel> panels;
   panels.push_back({"loss (optimised)", {{"train", column([](const StepRecord& r) { return r.loss; })}}});
   panels.push_back({"L1 on the composite", {{"train", column([](const StepRecord& r) { return r.l1; })}, {"held-out", test}}});
-  panels.push_back({"perceptual / alpha BCE", {{"perceptual", column([](const StepRecord& r) { return r.perceptual; })},
-                                               {"alpha", column([](const StepRecord& r) { return r.alpha; })}}});
+  panels.push_back({"perceptual / alpha BCE / look", {{"perceptual", column([](const StepRecord& r) { return r.perceptual; })},
+                                                      {"alpha", column([](const StepRecord& r) { return r.alpha; })},
+                                                      {"look", column([](const StepRecord& r) { return r.look; })}}});
   panels.push_back({"KL (nats) / regressor MSE", {{"KL", column([](const StepRecord& r) { return r.kl; })},
                                                   {"regressor", column([](const StepRecord& r) { return r.regressor; })}}});
   const int every = h.size() > 1 ? static_cast<int>(h[1].step - h[0].step) : static_cast<int>(h[0].step);

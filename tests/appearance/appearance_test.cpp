@@ -12,6 +12,7 @@
 
 #include "appearance/appearance_model.h"
 #include "appearance/detail/batch.h"
+#include "appearance/look_loss.h"
 #include "appearance/perceptual_loss.h"
 #include "appearance/person_crop.h"
 #include "appearance/stickman.h"
@@ -220,6 +221,96 @@ AppearanceOptions tiny_options() {
   return o;
 }
 
+// The look term's statistics: per part mean and spread of RGB under the part's weights.
+TEST(LookLoss, ComparesPartColoursNotPixelsAndTrainsTheRenderOnly) {
+  // A 16 px image, red on the left half, blue on the right; parts: left half, right half, and a
+  // 3-pixel part (below min_pixels: left out).
+  auto halves = [](bool red_left) {
+    torch::Tensor img = torch::zeros({1, 3, 16, 16});
+    img[0][red_left ? 0 : 2].narrow(1, 0, 8).fill_(1);
+    img[0][red_left ? 2 : 0].narrow(1, 8, 8).fill_(1);
+    return img;
+  };
+  torch::Tensor parts = torch::zeros({1, 3, 16, 16});
+  parts[0][0].narrow(1, 0, 8).fill_(1);
+  parts[0][1].narrow(1, 8, 8).fill_(1);
+  parts[0][2][0].narrow(0, 0, 3).fill_(1);
+  const PartColours c = part_colours(halves(true), parts);
+  EXPECT_NEAR(c.stats[0][0][0].item<float>(), 1, 1e-6);  // left: mean red 1, blue 0
+  EXPECT_NEAR(c.stats[0][0][2].item<float>(), 0, 1e-6);
+  EXPECT_NEAR(c.stats[0][1][2].item<float>(), 1, 1e-6);  // right: blue
+  EXPECT_LT(c.stats[0][0][3].item<float>(), 2e-3);       // flat: spread ~0
+  EXPECT_EQ(c.valid[0][2].item<float>(), 0);
+  // Same look: 0. Colours of the two parts exchanged: 4 of the 6 stats of each part off by 1 ...
+  EXPECT_NEAR(look_loss(halves(true), parts, halves(true), parts).item<float>(), 0, 1e-6);
+  torch::Tensor render = halves(false).requires_grad_(true);
+  const torch::Tensor l = look_loss(render, parts, halves(true), parts);
+  EXPECT_NEAR(l.item<float>(), 2.0 / 6, 1e-3);
+  // ... and the pose does not matter: the same look in another layout (parts moved with it) is 0.
+  const torch::Tensor moved_parts = parts.index({torch::indexing::Slice(), torch::tensor({1, 0, 2})});
+  EXPECT_NEAR(look_loss(halves(false), moved_parts, halves(true), parts).item<float>(), 0, 1e-6);
+  // Gradients reach the render where a valid part is, and nothing else.
+  l.backward();
+  EXPECT_GT(render.grad().abs().sum().item<float>(), 0);
+  torch::Tensor a = halves(true).requires_grad_(true);
+  look_loss(halves(false).requires_grad_(true), parts, a, parts).backward();
+  EXPECT_FALSE(a.grad().defined());
+  // Half-covered part (a soft weight): the weighted mean.
+  torch::Tensor soft = torch::zeros({1, 1, 16, 16});
+  soft[0][0].fill_(0.5);
+  EXPECT_NEAR(part_colours(halves(true), soft).stats[0][0][0].item<float>(), 0.5, 1e-6);
+}
+
+// Two people (person 0 in red, person 1 in blue), four frames each, T-poses in 32 px crops.
+PersonDataset two_people() {
+  PersonDataset d;
+  d.crop_size = 32;
+  d.videos = {{"red.mp4", 64, 64, 25}, {"blue.mp4", 64, 64, 25}};
+  cv::Mat mask = cv::Mat::zeros(32, 32, CV_8U);
+  mask(cv::Rect(4, 4, 24, 26)).setTo(255);
+  for (int p = 0; p < 2; ++p)
+    for (int i = 0; i < 4; ++i) {
+      PersonFrame f;
+      f.person = p, f.frame = i, f.pts_s = i;
+      f.image = cv::Mat(32, 32, CV_8UC3, p == 0 ? cv::Scalar(30, 30, 220) : cv::Scalar(220, 60, 30));
+      f.mask = mask.clone();
+      f.joints = t_pose();
+      for (auto& q : f.joints.px) q *= 32 / 128.0f;
+      d.frames.push_back(f);
+    }
+  return d;
+}
+
+// With the look term alone (no L1, no alpha), a swap render can only get the asked-for colours
+// through the appearance code: the term must fall.
+TEST(LookLoss, TrainingUsesItWithTwoPeopleAndLowersIt) {
+  AppearanceOptions o;
+  o.network.resolution = 32, o.network.base_channels = 8, o.network.max_channels = 16, o.network.blocks_per_scale = 1;
+  o.objective.perceptual = PerceptualNet::kNone;
+  o.objective.regressor_weight = 0;
+  o.objective.look_weight = 1, o.objective.look_pairs = 4;
+  o.objective.l1_weight = 0, o.objective.alpha_weight = 0;  // the look term alone
+  o.training.batch = 4, o.training.steps = 60, o.training.eval_every = 0, o.training.grid_every = 0;
+  o.training.lr = 3e-3;
+  o.training.augment_color = 0;
+  o.validate();
+  TrainerSettings s;
+  s.record_every = 10;
+  torch::manual_seed(0);
+  const TrainResult r = train_appearance(AppearanceModel::create(o), two_people(), s, {});
+  ASSERT_EQ(r.history.size(), 6u);
+  EXPECT_GT(r.history.front().look, 0);
+  EXPECT_LT(r.history.back().look, 0.5 * r.history.front().look);
+  // One person: nothing to swap with, the term stays 0.
+  PersonDataset one = two_people();
+  one.frames.resize(4);
+  one.videos.resize(1);
+  o.training.steps = 5;
+  const TrainResult single = train_appearance(AppearanceModel::create(o), one, s, {});
+  ASSERT_EQ(single.history.size(), 1u);
+  EXPECT_EQ(single.history[0].look, 0);
+}
+
 TEST(AppearanceModelFile, SaveLoadGivesTheSameOutput) {
   torch::manual_seed(3);
   AppearanceModel m = AppearanceModel::create(tiny_options());
@@ -297,7 +388,7 @@ TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
 }
 
 TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
-  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "hue_stretch.yaml"}) {
+  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "hue_stretch.yaml", "look.yaml"}) {
     const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/" + name);
     EXPECT_EQ(to_yaml(parse_appearance_options(to_yaml(o), "round trip")), to_yaml(o)) << name;
   }
@@ -310,6 +401,8 @@ TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
   EXPECT_EQ(augmented.training.augment_hue, 0.5);
   EXPECT_EQ(augmented.training.augment_stretch, 0.12);
   EXPECT_EQ(paper.training.augment_hue, 0.0);
+  EXPECT_EQ(paper.objective.look_weight, 0.0);
+  EXPECT_EQ(read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/look.yaml").objective.look_weight, 1.0);
   try {
     parse_appearance_options("objective:\n  perceptual: none\ntraining:\n  augment_stretch: 0.5\n", "x.yaml");
     FAIL();
