@@ -7,7 +7,7 @@
 # channel (mean and spread of RGB under the right limbs, left limbs and torso) are pulled towards
 # the appearance image's (under its own stickman, inside its mask). Only colour statistics pooled
 # over a body part are compared, so the term asks for A's look without asking for any pose.
-# Cost: one more decoder pass and its backward on half a batch (~+35 % per step).
+# Cost: one more decoder pass and its backward on half a batch each step.
 # Everything else is cpu.yaml's.
 
 stickman:
