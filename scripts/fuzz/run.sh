@@ -99,7 +99,7 @@ for proto in (2, 4):
 PY
 status=0
 mkdir -p "$build/findings"
-printf '| target | seconds | seconds in all (ledger) | runs | corpus | findings |\n|---|---|---|---|---|---|\n' > "$build/fuzz_summary.md"
+printf '| target | CPU seconds | CPU seconds in all (ledger) | runs | corpus | findings |\n|---|---|---|---|---|---|\n' > "$build/fuzz_summary.md"
 for t in "${targets[@]}"; do
   mkdir -p "$build/corpus/$t" "$build/findings/$t"
   dict=$root/tests/fuzz/dict/$t.dict
@@ -110,13 +110,17 @@ for t in "${targets[@]}"; do
   [ -f "$dict" ] && args+=(-dict="$dict")
   echo "fuzz: $t for $seconds s"
   started=$(date +%s)
-  (cd "$build" && "./tests/fuzz/fuzz_$t" "${args[@]}" "$build/corpus/$t" > "$build/findings/$t.log" 2>&1)
+  # The fuzzer's CPU time (user + sys), not the wall time: beside other work it gets less than its core.
+  TIMEFORMAT='%3U %3S'
+  cpu=$( { time (cd "$build" && "./tests/fuzz/fuzz_$t" "${args[@]}" "$build/corpus/$t" > "$build/findings/$t.log" 2>&1); } 2>&1 )
   rc=$?
-  took=$(( $(date +%s) - started ))  # a finding ends the run early: the ledger keeps the time it ran
+  wall=$(( $(date +%s) - started ))  # a finding ends the run early: the ledger keeps the time it ran
+  took=$(echo "$cpu" | awk '{ printf "%d", $1 + $2 + 0.5 }')
   runs=$(grep -o 'stat::number_of_executed_units: *[0-9]*' "$build/findings/$t.log" | grep -o '[0-9]*$')
   n=$(ls "$build/findings/$t" | wc -l)
-  # The ledger adds up the time each target was fuzzed on this machine (its corpus goes on from there).
-  printf '%s\t%s\t%s\t%s\n' "$(date -u +%FT%TZ)" "$t" "$took" "${runs:-0}" >> "$build/fuzz_ledger.tsv"
+  # The ledger adds up the CPU time each target was fuzzed on this machine (its corpus goes on from
+  # there): time stamp, target, CPU seconds, inputs run, wall seconds.
+  printf '%s\t%s\t%s\t%s\t%s\n' "$(date -u +%FT%TZ)" "$t" "$took" "${runs:-0}" "$wall" >> "$build/fuzz_ledger.tsv"
   total=$(awk -F'\t' -v t="$t" '$2 == t { s += $3 } END { print s + 0 }' "$build/fuzz_ledger.tsv")
   printf '| %s | %s | %s | %s | %s | %s |\n' "$t" "$took" "$total" "${runs:-?}" "$(ls "$build/corpus/$t" | wc -l)" "$n" >> "$build/fuzz_summary.md"
   if [ $rc -ne 0 ] || [ "$n" -gt 0 ]; then
