@@ -71,7 +71,14 @@ Out from_float(In v) {
 
 template <typename Out>
 std::vector<Out> convert(const NpyArray& a) {
+  // Checked before anything is allocated: an object array's shape is not backed by its data (a
+  // pickle), so it may claim anything (found by fuzzing: 8e11 elements, a 6.4 TB vector).
+  if (a.dtype == DType::kUnicode || a.dtype == DType::kObject)
+    throw Error(ErrorCode::kInput, "npy: array of dtype " + descr(a) + " is not numeric");
   const int64_t n = a.size();
+  if (a.data.size() < static_cast<size_t>(n) * element_bytes(a))
+    throw Error(ErrorCode::kInput, "npy: shape " + a.shape_str() + " needs " + std::to_string(n * element_bytes(a)) +
+                                       " bytes, the array has " + std::to_string(a.data.size()));
   std::vector<Out> out(n);
   const uint8_t* p = a.data.data();
   for (int64_t i = 0; i < n; ++i) {
