@@ -1,6 +1,8 @@
 #include "pose/detail/graph_attr.h"
 
 #include <array>
+#include <charconv>
+#include <stdexcept>
 
 #include "io/error.h"
 
@@ -14,7 +16,13 @@ namespace {
 
 // Protobuf JSON writes int64 as a string but int32 as a number; accept both.
 int64_t json_int(const nlohmann::ordered_json& v) {
-  if (v.is_string()) return std::stoll(v.get<std::string>());
+  if (v.is_string()) {  // the whole string: stoll would take "12abc" as 12
+    const std::string text = v.get<std::string>();
+    int64_t x = 0;
+    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), x);
+    if (ec != std::errc() || end != text.data() + text.size()) throw std::invalid_argument("'" + text + "' is not an integer");
+    return x;
+  }
   return v.get<int64_t>();
 }
 
@@ -53,7 +61,8 @@ TensorRef parse_tensor_ref(const std::string& text) {
   if (colon != std::string::npos && colon + 1 < text.size() &&
       text.find_first_not_of("0123456789", colon + 1) == std::string::npos) {
     ref.node = text.substr(0, colon);
-    ref.index = std::stoi(text.substr(colon + 1));
+    const auto [end, ec] = std::from_chars(text.data() + colon + 1, text.data() + text.size(), ref.index);
+    if (ec != std::errc()) throw std::invalid_argument("output index out of range");
   } else {
     ref.node = text;
   }
@@ -74,7 +83,11 @@ NodeDef parse_node(const nlohmann::ordered_json& node, const std::string& file) 
       if (!in.is_string()) throw Error(ErrorCode::kModel, def.where("an input is not a string"));
       const std::string text = in.get<std::string>();
       if (!text.empty() && text[0] == '^') continue;  // control dependency: no data
-      def.inputs.push_back(parse_tensor_ref(text));
+      try {
+        def.inputs.push_back(parse_tensor_ref(text));
+      } catch (const std::invalid_argument& e) {
+        throw Error(ErrorCode::kModel, def.where("input '" + text + "': " + e.what()));
+      }
     }
   }
   if (node.contains("attr")) def.attr = node["attr"];

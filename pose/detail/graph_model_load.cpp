@@ -53,7 +53,9 @@ std::vector<std::pair<TensorSpec, TensorRef>> signature_entries(const Json& entr
       if (v.contains("tensorShape") && v["tensorShape"].contains("dim"))
         for (const auto& d : v["tensorShape"]["dim"]) spec.shape.push_back(std::stoll(d.value("size", "-1")));
       out.emplace_back(spec, ref);
-    } catch (const nlohmann::json::exception& e) {
+    } catch (const Error&) {
+      throw;
+    } catch (const std::exception& e) {  // JSON type errors; a dimension that is no integer (found by fuzzing)
       fail(file, "malformed signature entry '" + key + "': " + e.what());
     }
   }
