@@ -100,6 +100,8 @@ void TrainingOptions::validate() const {
   require(augment_hue >= 0 && augment_hue <= 1, "training.augment_hue", augment_hue, "must be in [0, 1]");
   require(augment_stretch >= 0 && augment_stretch <= 0.3, "training.augment_stretch", augment_stretch,
           "must be in [0, 0.3]");
+  require(memory_format == "auto" || memory_format == "nchw" || memory_format == "channels_last",
+          "training.memory_format", memory_format, "must be auto, nchw or channels_last");
   require(checkpoint_every >= 1, "training.checkpoint_every", checkpoint_every, "must be >= 1");
   require(grid_every >= 0, "training.grid_every", grid_every, "must be >= 0");
   require(eval_every >= 0, "training.eval_every", eval_every, "must be >= 0");
@@ -172,6 +174,7 @@ AppearanceOptions parse_appearance_options(const std::string& yaml_text, const s
     c.read("augment_color", t.augment_color);
     c.read("augment_hue", t.augment_hue);
     c.read("augment_stretch", t.augment_stretch);
+    c.read("memory_format", t.memory_format);
     c.read("checkpoint_every", t.checkpoint_every);
     c.read("grid_every", t.grid_every);
     c.read("eval_every", t.eval_every);
@@ -226,7 +229,8 @@ std::string to_yaml(const AppearanceOptions& o) {
     << YAML::Value << t.beta2 << YAML::Key << "lr_end_fraction" << YAML::Value << t.lr_end_fraction << YAML::Key
     << "augment_flip" << YAML::Value << t.augment_flip << YAML::Key << "augment_color" << YAML::Value
     << t.augment_color << YAML::Key << "augment_hue" << YAML::Value << t.augment_hue << YAML::Key << "augment_stretch"
-    << YAML::Value << t.augment_stretch << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every << YAML::Key
+    << YAML::Value << t.augment_stretch << YAML::Key << "memory_format" << YAML::Value << t.memory_format
+    << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every << YAML::Key
     << "grid_every" << YAML::Value << t.grid_every << YAML::Key << "eval_every" << YAML::Value << t.eval_every
     << YAML::Key << "seed" << YAML::Value << t.seed << YAML::EndMap;
   y << YAML::EndMap;

@@ -83,6 +83,10 @@ struct TrainingOptions {
   // proportions no longer name the person). 0 = off.
   double augment_hue = 0;
   double augment_stretch = 0;
+  // Activations' layout while training: "nchw", "channels_last" or "auto" (channels-last on
+  // AVX-512 CPUs; appearance/vunet.h channels_last_for_training). Speed only: the same numbers up
+  // to rounding.
+  std::string memory_format = "auto";
   int checkpoint_every = 100;     // steps between checkpoints
   int grid_every = 250;           // steps between preview grids (0 = none)
   int eval_every = 250;           // steps between held-out L1 evaluations (0 = none)

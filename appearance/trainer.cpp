@@ -242,6 +242,9 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   detail::PairSampler sampler(data);
   const PerceptualLoss perceptual(obj, settings.models_dir);
   model.net->train();
+  model.net->set_channels_last(channels_last_for_training(t));
+  spdlog::debug("training.memory_format = {}: activations {}", t.memory_format,
+                model.net->channels_last() ? "channels-last" : "NCHW");
   torch::manual_seed(t.seed);
   KeypointRegressor regressor(*model.net);
   torch::optim::Adam optimizer(model.net->parameters(), torch::optim::AdamOptions(t.lr).betas({t.beta1, t.beta2}));

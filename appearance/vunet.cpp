@@ -1,5 +1,7 @@
 #include "appearance/vunet.h"
 
+#include "appearance/detail/elu_dropout.h"
+
 #include <torch/torch.h>
 
 #include <string>
@@ -33,8 +35,8 @@ torch::Tensor ResBlockImpl::forward(const torch::Tensor& x, const torch::Tensor&
     TORCH_CHECK(skip.defined() && skip.size(2) == x.size(2), "ResBlock: skip of the block's size required");
     h = h + nin_(F::elu(skip));
   }
-  h = F::elu(h);
-  if (dropout_ > 0) h = F::dropout(h, F::DropoutFuncOptions().p(dropout_).training(is_training()));
+  // Training: ELU and dropout in one fused pass (detail/elu_dropout.h), not ATen's bernoulli_ mask.
+  h = dropout_ > 0 && is_training() ? detail::elu_dropout(h, dropout_) : F::elu(h);
   return x + conv2_(h);
 }
 
@@ -117,10 +119,13 @@ Posterior VUNetImpl::encode(const torch::Tensor& appearance, const torch::Tensor
   const int64_t R = options_.network.resolution;
   TORCH_CHECK(appearance.dim() == 4 && appearance.size(1) == 3 && appearance.size(2) == R && appearance.size(3) == R,
               "VUNet::encode: appearance must be [B, 3, ", R, ", ", R, "], got ", appearance.sizes());
-  const std::vector<torch::Tensor> h = appearance_(torch::cat({appearance, appearance_stickman}, 1));
+  torch::Tensor in = torch::cat({appearance, appearance_stickman}, 1);
+  if (channels_last_) in = in.contiguous(torch::MemoryFormat::ChannelsLast);
+  const std::vector<torch::Tensor> h = appearance_(in);
   const int n = static_cast<int>(h.size());
   for (size_t k = 0; k < heads_.size(); ++k) {
-    const std::vector<torch::Tensor> ms = heads_[k](F::elu(h[n - 1 - k])).chunk(2, 1);
+    std::vector<torch::Tensor> ms = heads_[k](F::elu(h[n - 1 - k])).chunk(2, 1);
+    if (channels_last_) ms = {ms[0].contiguous(), ms[1].contiguous()};  // small; NCHW for the rest of the trainer
     q.mean.push_back(ms[0]);
     q.log_sigma.push_back(ms[1]);
   }
@@ -135,7 +140,8 @@ torch::Tensor VUNetImpl::decode(const torch::Tensor& stickman, const std::vector
               stickman.sizes());
   TORCH_CHECK(appearance_.is_empty() || z.size() == heads_.size(), "VUNet::decode: ", heads_.size(),
               " latent tensors expected, got ", z.size());
-  const std::vector<torch::Tensor> skips = shape_(stickman);
+  const std::vector<torch::Tensor> skips =
+      shape_(channels_last_ ? stickman.contiguous(torch::MemoryFormat::ChannelsLast) : stickman);
   const int n = static_cast<int>(skips.size());
   torch::Tensor x = skips[n - 1];
   for (int i = n - 1; i >= 0; --i) {
@@ -145,12 +151,21 @@ torch::Tensor VUNetImpl::decode(const torch::Tensor& stickman, const std::vector
     if (i > 0) x = F::pixel_shuffle(ups_[i - 1](F::elu(x)), 2);
   }
   torch::Tensor y = out_(F::elu(x));
-  // The bf16 NHWC path (decode_bf16): the 3-4 channel output leaves it here, since tanh on a
-  // channel slice of an NHWC tensor takes ATen's strided path (43 ms of a ~110 ms 256² render,
-  // scripts/bench/trace_ops.py; 0.6 ms on NCHW planes). Its outputs are float32 anyway.
-  if (y.scalar_type() != torch::kFloat) y = y.to(torch::kFloat).contiguous();
+  // NHWC paths (decode_bf16, channels_last_): the 3-4 channel output leaves NHWC here, since tanh
+  // on a channel slice of an NHWC tensor takes ATen's strided path (43 ms of a ~110 ms 256² bf16
+  // render, scripts/bench/trace_ops.py; 0.6 ms on NCHW planes). The outputs are float32 NCHW.
+  if (y.scalar_type() != torch::kFloat || !y.is_contiguous()) y = y.to(torch::kFloat).contiguous();
   torch::Tensor rgb = torch::tanh(y.narrow(1, 0, 3));
   return options_.network.alpha ? torch::cat({rgb, y.narrow(1, 3, 1)}, 1) : rgb;
+}
+
+bool channels_last_for_training(const TrainingOptions& training) {
+  if (training.memory_format != "auto") return training.memory_format == "channels_last";
+#if defined(__GNUC__) && defined(__x86_64__)
+  return __builtin_cpu_supports("avx512f");
+#else
+  return false;
+#endif
 }
 
 namespace {

@@ -73,8 +73,14 @@ class VUNetImpl : public torch::nn::Module {
   // -> [B, 3 (+1), R, R]: RGB in [-1, 1] (tanh), alpha logit
   torch::Tensor decode(const torch::Tensor& stickman, const std::vector<torch::Tensor>& z);
 
+  // Activations in channels-last (NHWC) order inside encode and decode; their inputs and outputs
+  // stay NCHW. The same numbers up to rounding; what the trainer picks (channels_last_for_training).
+  void set_channels_last(bool on) { channels_last_ = on; }
+  bool channels_last() const { return channels_last_; }
+
  private:
   AppearanceOptions options_;
+  bool channels_last_ = false;
   Encoder shape_{nullptr}, appearance_{nullptr};
   std::vector<torch::nn::Conv2d> heads_;    // per latent scale (coarsest first): 1x1 C -> 2C (mean, log sigma)
   std::vector<torch::nn::Conv2d> dec_in_;   // per latent scale: 1x1 conv from [x, z] to C
@@ -94,6 +100,11 @@ class KeypointRegressorImpl : public torch::nn::Module {
   torch::nn::Sequential mlp_{nullptr};
 };
 TORCH_MODULE(KeypointRegressor);
+
+// training.memory_format resolved on this CPU: "auto" is channels-last where the CPU has AVX-512
+// (oneDNN's float32 convolutions then take NHWC without a reorder per layer: a 256² step in 0.82x
+// the time on a Sapphire Rapids Xeon, README "Benchmarks"), NCHW elsewhere.
+bool channels_last_for_training(const TrainingOptions& training);
 
 // Inference in bfloat16, the Renderer's fast path on CPUs with native bf16 dot products: a copy of
 // `net` with every weight in bf16 and NHWC order (eval mode), and decode() on it with float32 inputs

@@ -18,7 +18,8 @@
 //
 //   build/bench/appearance_bench [--configs configs/appearance/cpu.yaml,configs/appearance/paper.yaml,
 //                                 configs/appearance/cpu.yaml@256] [--threads 2] [--repeats 5]
-//                                [--warmup 1] [--render-repeats 20] [--batch N] [--no-python] [--profile-render DIR]
+//                                [--warmup 1] [--render-repeats 20] [--batch N] [--rounds 1] [--no-python]
+//                                [--profile-render DIR] [--profile-step DIR]
 // A config entry is a YAML path (relative ones are tried against the source tree too), optionally
 // with @R to override network.resolution.
 #include <ATen/Parallel.h>
@@ -58,11 +59,17 @@ struct Settings {
                                       "configs/appearance/cpu.yaml@256"};
   int threads = 2, repeats = 5, warmup = 1, render_repeats = 20, render_warmup = 3;
   int batch = 0;  // 0: training.batch of each config
+  // --rounds N: each config measured N times per side, alternating reenact, PyTorch, reenact, ...;
+  // the table takes each side's best time (this VM's timings drift by ±25 % within the hour, and a
+  // drift lands on both sides of a round) and lists every round's step ratio below it.
+  int rounds = 1;
   bool python = true;
   std::string worker;  // internal: measure this one config and print its JSON
   // --profile-render DIR: chrome traces of 3 more bf16 renders per side, DIR/{reenact,pytorch}_bf16_render.json
   // (the last config's; compared by scripts/bench/trace_ops.py). A worker gets its trace file's path.
   std::string profile;
+  // --profile-step DIR: the same for one training step after the timed ones, DIR/{reenact,pytorch}_step.json.
+  std::string profile_step;
 };
 
 double median(std::vector<double> v) {
@@ -111,6 +118,7 @@ nlohmann::json measure(const Settings& s) {
   const appearance::AppearanceOptions o = load_options(s.worker, s.batch);
   torch::manual_seed(0);
   appearance::VUNet net(o);
+  net->set_channels_last(appearance::channels_last_for_training(o.training));  // as the trainer
   const int64_t B = o.training.batch, R = o.network.resolution, cs = o.stickman.channels;
   const bool alpha = o.network.alpha;
   const torch::Tensor appearance = torch::rand({B, 3, R, R}) * 2 - 1, appearance_stickman = torch::rand({B, cs, R, R});
@@ -137,8 +145,13 @@ nlohmann::json measure(const Settings& s) {
   const std::vector<double> train_ms = times_ms(step, s.warmup, s.repeats);
   rusage usage{};
   getrusage(RUSAGE_SELF, &usage);  // ru_maxrss: KiB on Linux
+  if (!s.profile_step.empty()) {
+    torch::autograd::profiler::RecordProfile trace(s.profile_step);
+    step();
+  }
 
   net->eval();
+  net->set_channels_last(false);  // the Renderer's float32 path is NCHW
   torch::NoGradGuard no_grad;
   const appearance::Posterior q = net->encode(appearance.narrow(0, 0, 1), appearance_stickman.narrow(0, 0, 1));
   const std::vector<torch::Tensor> z = q.sample(false);
@@ -192,6 +205,7 @@ nlohmann::json run_worker(const std::string& entry, const Settings& s) {
       << " --repeats " << s.repeats << " --warmup " << s.warmup << " --render-repeats " << s.render_repeats
       << " --batch " << s.batch;
   if (!s.profile.empty()) cmd << " --profile-render '" << (fs::path(s.profile) / "reenact_bf16_render.json").string() << "'";
+  if (!s.profile_step.empty()) cmd << " --profile-step '" << (fs::path(s.profile_step) / "reenact_step.json").string() << "'";
   return run_json(cmd.str());
 }
 
@@ -210,11 +224,23 @@ nlohmann::json run_python(const std::string& entry, const Settings& s) {
       << " --warmup " << s.warmup << " --repeats " << s.repeats << " --render-warmup " << s.render_warmup
       << " --render-repeats " << s.render_repeats;
   if (!s.profile.empty()) cmd << " --profile-render '" << (fs::path(s.profile) / "pytorch_bf16_render.json").string() << "'";
+  if (!s.profile_step.empty()) cmd << " --profile-step '" << (fs::path(s.profile_step) / "pytorch_step.json").string() << "'";
   return run_json(cmd.str());
 }
 
 double num(const nlohmann::json& j, const char* key) {
   return j.is_object() && j.contains(key) && j[key].is_number() ? j[key].get<double>() : 0.0;
+}
+
+// Two measurements of one side merged: the shorter of each time, the larger peak RSS.
+nlohmann::json best_of(const nlohmann::json& a, const nlohmann::json& b) {
+  if (!a.is_object()) return b;
+  if (!b.is_object()) return a;
+  nlohmann::json out = a;
+  for (const char* key : {"train_ms", "render_ms", "render_bf16_ms", "render_bf16_b8_ms"})
+    if (num(b, key) > 0 && (num(a, key) <= 0 || num(b, key) < num(a, key))) out[key] = b[key];
+  if (num(b, "peak_rss_mb") > num(a, "peak_rss_mb")) out["peak_rss_mb"] = b["peak_rss_mb"];
+  return out;
 }
 
 std::string cell(const char* format, double v) {
@@ -260,15 +286,27 @@ bool print_row(const std::string& entry, const nlohmann::json& ours, const nlohm
 int run_all(const Settings& s) {
   for (const std::string& entry : s.configs) load_options(entry, s.batch);  // a bad config fails before any work
   if (!s.profile.empty()) fs::create_directories(s.profile);
+  if (!s.profile_step.empty()) fs::create_directories(s.profile_step);
   std::vector<nlohmann::json> ours, theirs;
-  for (const std::string& entry : s.configs) {  // one after the other: never both sides at once
-    std::cerr << "appearance_bench: " << entry << ": reenact ...\n";
-    ours.push_back(run_worker(entry, s));
-    if (!ours.back().is_object()) throw Error(ErrorCode::kInternal, "the reenact worker failed for " + entry);
-    std::cerr << "appearance_bench: " << entry << ": PyTorch ...\n";
-    theirs.push_back(s.python ? run_python(entry, s) : nlohmann::json());
-    if (s.python && !theirs.back().is_object())
-      std::cerr << "appearance_bench: scripts/bench/appearance_step.py failed for " << entry << " (see above)\n";
+  std::vector<std::vector<double>> round_ratios(s.configs.size());
+  for (size_t c = 0; c < s.configs.size(); ++c) {  // one after the other: never both sides at once
+    const std::string& entry = s.configs[c];
+    nlohmann::json best_ours, best_theirs;
+    for (int r = 1; r <= s.rounds; ++r) {
+      const std::string round = s.rounds > 1 ? " (round " + std::to_string(r) + "/" + std::to_string(s.rounds) + ")" : "";
+      std::cerr << "appearance_bench: " << entry << ": reenact" << round << " ...\n";
+      const nlohmann::json a = run_worker(entry, s);
+      if (!a.is_object()) throw Error(ErrorCode::kInternal, "the reenact worker failed for " + entry);
+      std::cerr << "appearance_bench: " << entry << ": PyTorch" << round << " ...\n";
+      const nlohmann::json b = s.python ? run_python(entry, s) : nlohmann::json();
+      if (s.python && !b.is_object())
+        std::cerr << "appearance_bench: scripts/bench/appearance_step.py failed for " << entry << " (see above)\n";
+      if (num(a, "train_ms") > 0 && num(b, "train_ms") > 0) round_ratios[c].push_back(num(a, "train_ms") / num(b, "train_ms"));
+      best_ours = best_of(best_ours, a);
+      best_theirs = best_of(best_theirs, b);
+    }
+    ours.push_back(best_ours);
+    theirs.push_back(best_theirs);
   }
   std::cout << "| config | resolution | channels | batch | parameters | reenact step (s) | PyTorch step (s) "
                "| reenact / PyTorch | reenact render (fps) | PyTorch render (fps) | bf16 render reenact / PyTorch (fps) "
@@ -278,6 +316,14 @@ int run_all(const Settings& s) {
   for (size_t i = 0; i < s.configs.size(); ++i) all_same = print_row(s.configs[i], ours[i], theirs[i]) && all_same;
   // Same seed, same initialisation order, same random draws: the two sides should reach (nearly) the
   // same loss, which checks the function and not only the shapes.
+  if (s.rounds > 1) {
+    std::cout << "\nstep reenact / PyTorch per round:";
+    for (size_t i = 0; i < s.configs.size(); ++i) {
+      std::cout << (i ? ";" : "") << " " << label(s.configs[i]);
+      for (double r : round_ratios[i]) std::cout << " " << cell("%.2fx", r);
+    }
+    std::cout << "\n";
+  }
   std::cout << "\nloss after the " << s.warmup + s.repeats << " steps, reenact / PyTorch:";
   for (size_t i = 0; i < s.configs.size(); ++i)
     std::cout << (i ? ";" : "") << " " << label(s.configs[i]) << " " << cell("%.6f", num(ours[i], "loss")) << " / "
@@ -292,7 +338,9 @@ int run_all(const Settings& s) {
                "only, batch 1 (and 8 for bf16, per frame), posterior mean, eval(), no grad; bf16 = weights and "
                "activations in bf16, NHWC, as the Renderer on CPUs with native bf16 (this one: "
             << (appearance::cpu_has_native_bf16() ? "yes" : "no, emulated") << "). "
-            << s.threads << " threads, median of " << s.repeats << " steps after " << s.warmup << " warm-up and of "
+            << s.threads << " threads, "
+            << (s.rounds > 1 ? "best of " + std::to_string(s.rounds) + " alternating rounds of a " : "")
+            << "median of " << s.repeats << " steps after " << s.warmup << " warm-up and of "
             << s.render_repeats << " renders after " << s.render_warmup
             << " warm-up; each side and config in its own process, run one after the other; peak RSS = ru_maxrss "
                "after the steps. ATen kernels (both sides): "
@@ -327,12 +375,15 @@ int main(int argc, char** argv) {
     else if (a == "--warmup" && has_value) s.warmup = std::max(0, std::stoi(argv[++i]));
     else if (a == "--render-repeats" && has_value) s.render_repeats = std::max(1, std::stoi(argv[++i]));
     else if (a == "--batch" && has_value) s.batch = std::stoi(argv[++i]);
+    else if (a == "--rounds" && has_value) s.rounds = std::max(1, std::stoi(argv[++i]));
     else if (a == "--worker" && has_value) s.worker = argv[++i];
     else if (a == "--profile-render" && has_value) s.profile = argv[++i];
+    else if (a == "--profile-step" && has_value) s.profile_step = argv[++i];
     else if (a == "--no-python") s.python = false;
     else {
       std::cerr << "usage: appearance_bench [--configs a.yaml,b.yaml@256] [--threads 2] [--repeats 5] [--warmup 1] "
-                   "[--render-repeats 20] [--batch N (default: training.batch)] [--no-python] [--profile-render DIR]\n";
+                   "[--render-repeats 20] [--batch N (default: training.batch)] [--rounds 1] [--no-python] "
+                   "[--profile-render DIR] [--profile-step DIR]\n";
       return 2;
     }
   }

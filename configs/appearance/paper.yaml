@@ -52,6 +52,7 @@ training:
   augment_color: 0.0     # ± brightness/contrast jitter shared by a pair (0 = none)
   augment_hue: 0         # share of pairs with both hues turned by one random angle (0 = none; hue_stretch.yaml)
   augment_stretch: 0     # most by which each frame's width and height are scaled, apart (0 = none; hue_stretch.yaml)
+  memory_format: auto   # activations' layout in training: nchw, channels_last, auto (channels_last on AVX-512 CPUs: faster there)
   checkpoint_every: 500  # steps between checkpoints (<out>.ckpt)
   grid_every: 1000       # steps between preview grids (<out stem>.grid.png)
   eval_every: 1000       # steps between held-out L1 evaluations (logged in the CSV)

@@ -17,7 +17,7 @@
 #
 #   MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0 /usr/bin/python3 \
 #     scripts/bench/appearance_step.py [--resolution 128] [--batch 8] [--threads 2] [--repeats 5]
-#     [--warmup 1] [--render-repeats 20] [--profile]
+#     [--warmup 1] [--render-repeats 20] [--profile] [--profile-render FILE] [--profile-step FILE]
 # --profile prints torch.profiler's op table of one step on stderr (where the time goes).
 import argparse
 import json
@@ -235,6 +235,7 @@ def main():
     p.add_argument('--render-repeats', type=int, default=20)
     p.add_argument('--profile', action='store_true')
     p.add_argument('--profile-render', metavar='FILE', help='chrome trace of 3 more bf16 renders (bench/appearance_bench)')
+    p.add_argument('--profile-step', metavar='FILE', help='chrome trace of one more training step (bench/appearance_bench)')
     a = p.parse_args()
     a.appearance_branch, a.alpha = bool(a.appearance_branch), bool(a.alpha)
     torch.manual_seed(0)
@@ -248,6 +249,10 @@ def main():
     result.update(train_ms=med, train_all_ms=ms, loss=step.last_loss)
     # ru_maxrss: KiB on Linux; after the training steps, as the C++ side reads it
     result['peak_rss_mb'] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    if a.profile_step:  # after the timed steps, as the C++ side
+        with torch.autograd.profiler.profile() as prof:
+            step()
+        prof.export_chrome_trace(a.profile_step)
     if a.profile:
         from torch.profiler import profile, ProfilerActivity
         with profile(activities=[ProfilerActivity.CPU]) as prof:

@@ -332,6 +332,39 @@ TEST(AppearanceModelFile, SaveLoadGivesTheSameOutput) {
   ASSERT_EQ(after.sizes(), torch::IntArrayRef({2, 4, 32, 32}));
 }
 
+// Channels-last activations (the trainer's choice on AVX-512 CPUs) are a speed choice only: the
+// same outputs, posterior and gradients as NCHW, and NCHW tensors leave the network.
+TEST(VUNet, ChannelsLastTrainsTheSameNumbersAsNchw) {
+  AppearanceOptions o = tiny_options();
+  o.network.dropout = 0;  // the fused dropout's mask follows the memory order
+  torch::manual_seed(4);
+  VUNet a(o);
+  VUNet b(o);
+  {
+    torch::NoGradGuard no_grad;
+    for (auto& p : b->named_parameters()) p.value().copy_(a->named_parameters()[p.key()]);
+  }
+  b->set_channels_last(true);
+  const torch::Tensor img = torch::rand({2, 3, 32, 32}) * 2 - 1, stick = torch::rand({2, 3, 32, 32});
+  std::vector<torch::Tensor> out, kl;
+  for (VUNet* net : {&a, &b}) {
+    (*net)->train();
+    const Posterior q = (*net)->encode(img, stick);
+    out.push_back((*net)->decode(stick, q.sample(false)));
+    kl.push_back(q.kl());
+    EXPECT_TRUE(out.back().is_contiguous());
+    if (net == &b) EXPECT_TRUE(q.mean[0].is_contiguous());
+    (out.back().abs().mean() + 1e-3 * kl.back().mean()).backward();
+  }
+  EXPECT_LT((out[0] - out[1]).abs().max().item<double>(), 1e-5);
+  EXPECT_LT((kl[0] - kl[1]).abs().max().item<double>(), 1e-3);
+  for (auto& p : b->named_parameters()) {
+    const torch::Tensor ga = a->named_parameters()[p.key()].grad(), gb = p.value().grad();
+    ASSERT_TRUE(ga.defined() && gb.defined()) << p.key();
+    EXPECT_LT((ga - gb).abs().max().item<double>(), 1e-5 + 1e-4 * ga.abs().max().item<double>()) << p.key();
+  }
+}
+
 // As for behavior models (fuzzing found it there): options that ask for a far bigger network than the
 // file's weights stop while it is being built, with a model error.
 TEST(AppearanceModelFile, OptionsBiggerThanTheWeightsFailBeforeTheyAreAllocated) {
@@ -415,6 +448,14 @@ TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kConfig);
     EXPECT_NE(std::string(e.what()).find("network.resolution = 100"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(paper.training.memory_format, "auto");
+  try {
+    parse_appearance_options("objective:\n  perceptual: none\ntraining:\n  memory_format: nhwc\n", "x.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("training.memory_format = nhwc: must be auto, nchw or channels_last"),
+              std::string::npos) << e.what();
   }
   try {
     parse_appearance_options("training:\n  stpes: 3\n", "x.yaml");
