@@ -19,7 +19,7 @@
 //   build/bench/appearance_bench [--configs configs/appearance/cpu.yaml,configs/appearance/paper.yaml,
 //                                 configs/appearance/cpu.yaml@256] [--threads 2] [--repeats 5]
 //                                [--warmup 1] [--render-repeats 20] [--batch N] [--rounds 1] [--no-python]
-//                                [--profile-render DIR] [--profile-step DIR]
+//                                [--profile-render DIR] [--profile-step DIR] [--pytorch-channels-last]
 // A config entry is a YAML path (relative ones are tried against the source tree too), optionally
 // with @R to override network.resolution.
 #include <ATen/Parallel.h>
@@ -70,6 +70,9 @@ struct Settings {
   std::string profile;
   // --profile-step DIR: the same for one training step after the timed ones, DIR/{reenact,pytorch}_step.json.
   std::string profile_step;
+  // --pytorch-channels-last: the PyTorch side steps on channels-last inputs too (reenact's layout
+  // on AVX-512 CPUs), to tell the layout's share of a difference from reenact's own kernels.
+  bool pytorch_channels_last = false;
 };
 
 double median(std::vector<double> v) {
@@ -184,7 +187,8 @@ nlohmann::json measure(const Settings& s) {
           {"param_shapes", param_shapes(*net)}, {"train_ms", median(train_ms)}, {"train_all_ms", train_ms},
           {"loss", loss_value}, {"peak_rss_mb", usage.ru_maxrss / 1024.0}, {"render_ms", median(render_ms)},
           {"render_bf16_ms", median(bf16_ms)}, {"render_bf16_b8_ms", median(bf16_b8_ms)}, {"render_b8_batch", B8},
-          {"threads", at::get_num_threads()}, {"blas", blas ? blas() : "reference BLAS"}};
+          {"threads", at::get_num_threads()}, {"blas", blas ? blas() : "reference BLAS"},
+          {"channels_last", appearance::channels_last_for_training(o.training)}};
 }
 
 // The last line of a command's stdout that parses as a JSON object, or null.
@@ -222,7 +226,7 @@ nlohmann::json run_python(const std::string& entry, const Settings& s) {
       << int(n.alpha) << " --stickman-channels " << o.stickman.channels << " --batch " << o.training.batch
       << " --lr 5e-4 --beta1 0.5 --beta2 0.9 --kl-weight " << kKlWeight << " --threads " << s.threads
       << " --warmup " << s.warmup << " --repeats " << s.repeats << " --render-warmup " << s.render_warmup
-      << " --render-repeats " << s.render_repeats;
+      << " --render-repeats " << s.render_repeats << " --channels-last " << int(s.pytorch_channels_last);
   if (!s.profile.empty()) cmd << " --profile-render '" << (fs::path(s.profile) / "pytorch_bf16_render.json").string() << "'";
   if (!s.profile_step.empty()) cmd << " --profile-step '" << (fs::path(s.profile_step) / "pytorch_step.json").string() << "'";
   return run_json(cmd.str());
@@ -345,6 +349,10 @@ int run_all(const Settings& s) {
             << " warm-up; each side and config in its own process, run one after the other; peak RSS = ru_maxrss "
                "after the steps. ATen kernels (both sides): "
             << reenact::pipeline::aten_cpu_kernels()
+            << ". Step layout: reenact "
+            << (ours.front().value("channels_last", false) ? "channels-last" : "NCHW")
+            << " activations (training.memory_format: auto) and its fused ELU + dropout; PyTorch "
+            << (s.pytorch_channels_last ? "channels-last" : "NCHW") << " inputs and F.dropout"
             << ". BLAS: " << ours.front().value("blas", std::string("?")) << "; PyTorch " << torch_version
             << " (/usr/bin/python3) with MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0. "
                "GMAC: convolutions only, from the PyTorch mirror's hooks.\n";
@@ -380,10 +388,11 @@ int main(int argc, char** argv) {
     else if (a == "--profile-render" && has_value) s.profile = argv[++i];
     else if (a == "--profile-step" && has_value) s.profile_step = argv[++i];
     else if (a == "--no-python") s.python = false;
+    else if (a == "--pytorch-channels-last") s.pytorch_channels_last = true;
     else {
       std::cerr << "usage: appearance_bench [--configs a.yaml,b.yaml@256] [--threads 2] [--repeats 5] [--warmup 1] "
                    "[--render-repeats 20] [--batch N (default: training.batch)] [--rounds 1] [--no-python] "
-                   "[--profile-render DIR] [--profile-step DIR]\n";
+                   "[--profile-render DIR] [--profile-step DIR] [--pytorch-channels-last]\n";
       return 2;
     }
   }

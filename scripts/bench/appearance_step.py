@@ -17,7 +17,8 @@
 #
 #   MALLOC_MMAP_THRESHOLD_=33554432 MALLOC_TRIM_THRESHOLD_=1073741824 MALLOC_MMAP_MAX_=0 /usr/bin/python3 \
 #     scripts/bench/appearance_step.py [--resolution 128] [--batch 8] [--threads 2] [--repeats 5]
-#     [--warmup 1] [--render-repeats 20] [--profile] [--profile-render FILE] [--profile-step FILE]
+#     [--warmup 1] [--render-repeats 20] [--channels-last 0] [--profile] [--profile-render FILE]
+#     [--profile-step FILE]
 # --profile prints torch.profiler's op table of one step on stderr (where the time goes).
 import argparse
 import json
@@ -162,6 +163,9 @@ class Step:
         self.target = torch.rand(B, 3, R, R) * 2 - 1
         self.target_stickman = torch.rand(B, cs, R, R)
         self.mask = (torch.rand(B, 1, R, R) > 0.5).float()
+        if a.channels_last:  # reenact's layout on AVX-512 CPUs (training.memory_format: auto)
+            for k in ('appearance', 'appearance_stickman', 'target', 'target_stickman', 'mask'):
+                setattr(self, k, getattr(self, k).contiguous(memory_format=torch.channels_last))
         self.last_loss = None
 
     def __call__(self):
@@ -233,6 +237,7 @@ def main():
     p.add_argument('--repeats', type=int, default=5)
     p.add_argument('--render-warmup', type=int, default=3)
     p.add_argument('--render-repeats', type=int, default=20)
+    p.add_argument('--channels-last', type=int, default=0, help='1: the step on channels-last inputs (a fair layout check)')
     p.add_argument('--profile', action='store_true')
     p.add_argument('--profile-render', metavar='FILE', help='chrome trace of 3 more bf16 renders (bench/appearance_bench)')
     p.add_argument('--profile-step', metavar='FILE', help='chrome trace of one more training step (bench/appearance_bench)')

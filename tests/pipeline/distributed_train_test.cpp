@@ -128,7 +128,10 @@ TEST(DistributedTraining, ResumesWithAnotherNumberOfProcesses) {
 
 // The appearance renderer on a 32 px person dataset (70 frames of the aerobics clip): a small net
 // with every term of the objective on (random-feature perceptual term, KL, the adversarial
-// regressor, alpha); dropout 0, so that two processes can match one exactly.
+// regressor, alpha); dropout 0, so that two processes can match one exactly, and NCHW activations:
+// oneDNN's channels-last kernels (training.memory_format: auto on AVX-512 CPUs) round differently
+// at batch 2 and 4, 3.9e-4 apart after the 12 steps, which would hide a real error of that size
+// (VUNet.ChannelsLastTrainsTheSameNumbersAsNchw checks that layout on its own).
 struct AppearanceSetup {
   test::TempDir dir;
   std::string data = dir.file("d32.npz"), config = dir.file("tiny.yaml"), dropout = dir.file("dropout.yaml");
@@ -139,7 +142,8 @@ struct AppearanceSetup {
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const std::string rest =
         "objective: {perceptual: random_conv, kl_start_step: 1}\n"
-        "training: {steps: 12, batch: 4, lr: 2.0e-3, checkpoint_every: 3, grid_every: 6, eval_every: 6}\n";
+        "training: {steps: 12, batch: 4, lr: 2.0e-3, checkpoint_every: 3, grid_every: 6, eval_every: 6, "
+        "memory_format: nchw}\n";
     std::ofstream(config) << "network: {resolution: 32, base_channels: 8, max_channels: 16, blocks_per_scale: 1, "
                              "dropout: 0}\n" << rest;
     std::ofstream(dropout) << "network: {resolution: 32, base_channels: 8, max_channels: 16, blocks_per_scale: 1, "
