@@ -1,10 +1,10 @@
 #include "appearance/vunet.h"
 
-#include "appearance/detail/elu_dropout.h"
-
 #include <torch/torch.h>
 
 #include <string>
+
+#include "appearance/detail/elu_dropout.h"
 
 namespace reenact::appearance {
 namespace {
