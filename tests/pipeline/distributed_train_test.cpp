@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 
 #include "appearance/appearance_model.h"
 #include "behavior/behavior_model.h"
@@ -207,6 +208,39 @@ TEST(DistributedTraining, AppearanceResumesWithAnotherNumberOfProcesses) {
   r = train_appearance(2, back, " --resume", 29571);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_LT(max_appearance_weight_difference(whole, back), 1e-4);
+}
+
+// The look term (objective.look_weight, beyond the paper) on two people: each process decodes its
+// share of the batch's swaps, and the processes still make the one-process step.
+TEST(DistributedTraining, TheLookTermOnTwoPeopleTrainsTheSameModelWithTwoProcesses) {
+  test::TempDir dir;
+  const std::string data = dir.file("two.npz"), config = dir.file("look.yaml");
+  const auto d = test::run_command(bin() + " -q --threads 2 appearance dataset " +
+                                   shell_quote(test::data_file("videos/ubc_fashion")) +
+                                   " --max-frames 60 --size 32 -o " + shell_quote(data));
+  ASSERT_EQ(d.exit_code, 0) << d.err;
+  std::ofstream(config) << "network: {resolution: 32, base_channels: 8, max_channels: 16, blocks_per_scale: 1, "
+                           "dropout: 0}\n"
+                           "objective: {perceptual: random_conv, kl_start_step: 1, look_weight: 1.0, look_pairs: 4}\n"
+                           "training: {steps: 8, batch: 4, lr: 2.0e-3, checkpoint_every: 4, grid_every: 0, "
+                           "eval_every: 0, memory_format: nchw}\n";
+  const std::string one = dir.file("one.pt"), two = dir.file("two.pt");
+  for (const auto& [processes, out, port] : {std::tuple{1, one, 29591}, std::tuple{2, two, 29601}}) {
+    const auto r = launch(processes, dir.path().string(),
+                          " -q train appearance --config " + shell_quote(config) + " --data " + shell_quote(data) +
+                              " -o " + shell_quote(out),
+                          port);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+  }
+  const auto look1 = csv_column(dir.file("one.csv"), 8), look2 = csv_column(dir.file("two.csv"), 8);
+  ASSERT_FALSE(look1.empty());
+  EXPECT_GT(look1.back(), 0) << "the look term ran";
+  ASSERT_EQ(look1.size(), look2.size());
+  for (size_t k = 0; k < look1.size(); ++k) EXPECT_NEAR(look1[k], look2[k], 1e-4 * std::abs(look1[k]) + 1e-7);
+  const double diff = max_appearance_weight_difference(one, two);
+  std::printf("[ ddp ] appearance with the look term, 8 steps: largest weight difference, 2 processes vs 1: %.3g\n",
+              diff);
+  EXPECT_LT(diff, 1e-4);
 }
 
 TEST(DistributedTraining, AppearanceTimeBudgetStopsEveryProcessAtTheSameStep) {
