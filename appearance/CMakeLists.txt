@@ -5,8 +5,9 @@ target_include_directories(reenact_appearance PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_appearance
   PUBLIC reenact_io reenact_pose ${TORCH_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen
   PRIVATE spdlog::spdlog fmt::fmt yaml-cpp)
-# Options, stickman, crops, person datasets (appearance_options.h, stickman.h, person_crop.h, person_dataset.h).
-target_sources(reenact_appearance PRIVATE appearance_options.cpp stickman.cpp person_crop.cpp person_dataset.cpp)
+# Options, stickman, part warp, crops, person datasets (appearance_options.h, stickman.h, part_warp.h,
+# person_crop.h, person_dataset.h).
+target_sources(reenact_appearance PRIVATE appearance_options.cpp stickman.cpp part_warp.cpp person_crop.cpp person_dataset.cpp)
 # Networks, perceptual and look losses, model file, training (vunet.h, perceptual_loss.h, look_loss.h,
 # appearance_model.h, trainer.h).
 target_sources(reenact_appearance PRIVATE vunet.cpp perceptual_loss.cpp look_loss.cpp appearance_model.cpp trainer.cpp detail/batch.cpp detail/elu_dropout.cpp renderer.cpp)

@@ -44,6 +44,10 @@ void StickmanOptions::validate() const {
   require(line_width_px > 0 && line_width_px <= 32, "stickman.line_width_px", line_width_px, "must be in (0, 32]");
 }
 
+int NetworkOptions::shape_channels(const StickmanOptions& stickman) const {
+  return stickman.channels + (warp_appearance ? 4 : 0);  // + appearance/part_warp.h kPartWarpChannels
+}
+
 int NetworkOptions::scales() const {
   int n = 1;
   for (int r = resolution; r > min_resolution; r /= 2) ++n;
@@ -136,6 +140,7 @@ AppearanceOptions parse_appearance_options(const std::string& yaml_text, const s
     c.read("dropout", w.dropout);
     c.read("appearance_branch", w.appearance_branch);
     c.read("alpha", w.alpha);
+    c.read("warp_appearance", w.warp_appearance);
     c.reject_unknown();
   }
   if (const YAML::Node n = in.child("objective")) {
@@ -208,7 +213,8 @@ std::string to_yaml(const AppearanceOptions& o) {
     << "max_channels" << YAML::Value << n.max_channels << YAML::Key << "blocks_per_scale" << YAML::Value
     << n.blocks_per_scale << YAML::Key << "latent_scales" << YAML::Value << n.latent_scales << YAML::Key << "dropout"
     << YAML::Value << n.dropout << YAML::Key << "appearance_branch" << YAML::Value << n.appearance_branch << YAML::Key
-    << "alpha" << YAML::Value << n.alpha << YAML::EndMap;
+    << "alpha" << YAML::Value << n.alpha << YAML::Key << "warp_appearance" << YAML::Value << n.warp_appearance
+    << YAML::EndMap;
   const ObjectiveOptions& b = o.objective;
   y << YAML::Key << "objective" << YAML::Value << YAML::BeginMap;
   y << YAML::Key << "l1_weight" << YAML::Value << b.l1_weight << YAML::Key << "perceptual" << YAML::Value

@@ -32,6 +32,11 @@ struct NetworkOptions {
   double dropout = 0.05;       // in the residual blocks while training (official: 0.05)
   bool appearance_branch = true;  // false: the plain stickman -> image U-Net (a baseline)
   bool alpha = true;           // also predict an alpha mask (needed to composite onto a background)
+  // The shape input also carries the appearance image warped part by part onto the target pose
+  // (appearance/part_warp.h; beyond the paper): stickman channels + 4. With few people the decoder
+  // otherwise keeps their looks in its weights and ignores the appearance.
+  bool warp_appearance = false;
+  int shape_channels(const StickmanOptions& stickman) const;  // the shape encoder's input channels
   int scales() const;
   void validate() const;
 };

@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include "appearance/appearance_model.h"
+#include "appearance/part_warp.h"
 #include "io/error.h"
 
 namespace reenact::appearance {
@@ -43,6 +44,8 @@ bool cpu_has_native_bf16() {
 
 struct Renderer::Code {
   std::vector<torch::Tensor> z;  // [1, C_k, r_k, r_k], coarsest first
+  std::vector<cv::Mat> crops;    // the reference crops and joints, for the part warp (network.warp_appearance)
+  std::vector<BodyKeypoints> joints;
   VUNet bf16{nullptr};           // the bf16 copy of the decoder's network, for RenderPrecision::kBFloat16
 };
 
@@ -69,7 +72,19 @@ void Renderer::set_appearance(const std::vector<cv::Mat>& crops, const std::vect
   const Posterior q = model_->net->encode(image_tensor(crops), stickman_tensor(sticks));
   code_->z.clear();
   for (const torch::Tensor& m : q.mean) code_->z.push_back(m.mean(0, true));
+  code_->crops = crops, code_->joints = joints;
 }
+
+namespace {
+
+// Mean joint distance of two poses once their pelvises are put on each other.
+float pose_distance(const BodyKeypoints& a, const BodyKeypoints& b) {
+  float sum = 0;
+  for (int j = 0; j < 17; ++j) sum += ((a.px[j] - a.px[0]) - (b.px[j] - b.px[0])).norm();
+  return sum / 17;
+}
+
+}  // namespace
 
 std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& poses, int batch) {
   const bool branch = model_->options.network.appearance_branch;
@@ -79,12 +94,23 @@ std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& pos
   std::vector<RenderedCrop> out;
   for (size_t i = 0; i < poses.size(); i += batch) {
     const size_t n = std::min(poses.size() - i, static_cast<size_t>(batch));
-    std::vector<cv::Mat> sticks;
-    for (size_t k = 0; k < n; ++k) sticks.push_back(draw_stickman(poses[i + k], resolution(), model_->options.stickman));
+    const std::vector<BodyKeypoints> chunk(poses.begin() + i, poses.begin() + i + n);
+    // With the part warp, each pose warps the reference crop whose pose is nearest to it.
+    std::vector<cv::Mat> looks;
+    std::vector<BodyKeypoints> look_joints;
+    if (model_->options.network.warp_appearance) {
+      if (code_->crops.empty()) throw Error(ErrorCode::kInternal, "Renderer::render before set_appearance");
+      for (const BodyKeypoints& p : chunk) {
+        size_t best = 0;
+        for (size_t r = 1; r < code_->joints.size(); ++r)
+          if (pose_distance(p, code_->joints[r]) < pose_distance(p, code_->joints[best])) best = r;
+        looks.push_back(code_->crops[best]), look_joints.push_back(code_->joints[best]);
+      }
+    }
     std::vector<torch::Tensor> z;
     for (const torch::Tensor& c : code_->z) z.push_back(c.expand({static_cast<int64_t>(n), -1, -1, -1}));
-    const torch::Tensor stickman = stickman_tensor(sticks);
-    const torch::Tensor y = bf16 ? decode_bf16(*code_->bf16, stickman, z) : model_->net->decode(stickman, z);
+    const torch::Tensor shape = decoder_shape_input(model_->options, chunk, looks, look_joints);
+    const torch::Tensor y = bf16 ? decode_bf16(*code_->bf16, shape, z) : model_->net->decode(shape, z);
     for (size_t k = 0; k < n; ++k) {
       RenderedCrop r;
       r.bgr = to_bgr(y[k].narrow(0, 0, 3));

@@ -13,6 +13,7 @@
 
 #include "appearance/detail/batch.h"
 #include "appearance/look_loss.h"
+#include "appearance/part_warp.h"
 #include "appearance/perceptual_loss.h"
 #include "io/error.h"
 
@@ -136,23 +137,28 @@ cv::Mat tile(const torch::Tensor& img01) {  // [3, S, S] RGB [0, 1] -> BGR
   return to_bgr(img01 * 2 - 1);
 }
 
-// Rows: appearance | stickman | output | truth, one column per frame.
+// Rows: appearance | stickman | (the part warp, with network.warp_appearance) | output | truth,
+// one column per frame.
 cv::Mat preview_grid(AppearanceModel& model, const detail::PairBatch& b) {
   torch::NoGradGuard no_grad;
   model.net->eval();
   const Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
-  const torch::Tensor out = model.net->decode(b.target_stickman, q.sample(false));
+  const torch::Tensor out = model.net->decode(b.target_shape, q.sample(false));
   model.net->train();
   const auto [pred, truth] = composites(out, b.target, b.target_mask);
+  const int64_t cs = b.target_stickman.size(1);
+  const bool warp = b.target_shape.size(1) > cs;
   std::vector<cv::Mat> rows;
-  for (int r = 0; r < 4; ++r) {
+  for (int r = 0; r < 5; ++r) {
+    if (r == 2 && !warp) continue;
     std::vector<cv::Mat> cols;
     for (int64_t i = 0; i < b.target.size(0); ++i) {
       torch::Tensor t;
       if (r == 0) t = (b.appearance[i] + 1) / 2;
       if (r == 1) t = b.target_stickman[i].narrow(0, 0, 3);
-      if (r == 2) t = pred[i];
-      if (r == 3) t = truth[i];
+      if (r == 2) t = (b.target_shape[i].narrow(0, cs, 3) + 1) / 2;
+      if (r == 3) t = pred[i];
+      if (r == 4) t = truth[i];
       cols.push_back(tile(t));
     }
     cv::Mat row;
@@ -215,9 +221,9 @@ double held_out_l1(AppearanceModel& model, const PersonDataset& data, int max_fr
   int64_t count = 0;
   for (size_t i = 0; i < pairs.size(); i += 8) {
     const std::vector<std::pair<int, int>> chunk(pairs.begin() + i, pairs.begin() + std::min(pairs.size(), i + 8));
-    const detail::PairBatch b = make_pair_batch(data, chunk, std::vector<detail::Augment>(chunk.size()), model.options.stickman);
+    const detail::PairBatch b = make_pair_batch(data, chunk, std::vector<detail::Augment>(chunk.size()), model.options);
     const Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
-    const auto [pred, truth] = composites(model.net->decode(b.target_stickman, q.sample(false)), b.target, b.target_mask);
+    const auto [pred, truth] = composites(model.net->decode(b.target_shape, q.sample(false)), b.target, b.target_mask);
     sum += (pred - truth).abs().mean().item<double>() * chunk.size();
     count += chunk.size();
   }
@@ -273,7 +279,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     }
   }
   const detail::PairBatch preview_batch =
-      make_pair_batch(data, preview, std::vector<detail::Augment>(preview.size()), o.stickman);
+      make_pair_batch(data, preview, std::vector<detail::Augment>(preview.size()), o);
 
   const auto start = Clock::now();
   auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
@@ -333,7 +339,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       if (k >= lo && k < hi) swap_codes.push_back(k - lo), swap_partners.push_back(pairs[j]), swap_aug.push_back(aug[j]);
     pairs = std::vector<std::pair<int, int>>(pairs.begin() + lo, pairs.begin() + hi);
     aug = std::vector<detail::Augment>(aug.begin() + lo, aug.begin() + hi);
-    const detail::PairBatch b = make_pair_batch(data, pairs, aug, o.stickman);
+    const detail::PairBatch b = make_pair_batch(data, pairs, aug, o);
     const double lr = t.lr * (1 - (1 - t.lr_end_fraction) * double(step) / t.steps);
     for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
 
@@ -362,7 +368,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     // 3. the renderer
     optimizer.zero_grad();
     const std::vector<torch::Tensor> z = branch ? q.sample(eps) : q.sample(false);
-    const torch::Tensor out = model.net->decode(b.target_stickman, z);
+    const torch::Tensor out = model.net->decode(b.target_shape, z);
     const auto [pred, truth] = composites(out, b.target, b.target_mask);
     Losses L;
     L.l1 = (pred - truth).abs().mean();
@@ -381,8 +387,14 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         const torch::Tensor idx = torch::tensor(swap_codes, torch::kLong);
         std::vector<torch::Tensor> zs;
         for (const torch::Tensor& zk : z) zs.push_back(zk.index_select(0, idx));
-        const torch::Tensor partner = make_pair_batch(data, swap_partners, swap_aug, o.stickman).target_stickman;
-        const torch::Tensor render = over_grey(model.net->decode(partner, zs));
+        const detail::PairBatch pb = make_pair_batch(data, swap_partners, swap_aug, o);
+        const torch::Tensor partner = pb.target_stickman;
+        // With the part warp, the swap's shape input warps pair k's appearance (not the partner's).
+        std::vector<cv::Mat> looks;
+        std::vector<BodyKeypoints> look_joints;
+        for (int64_t k : swap_codes) looks.push_back(b.appearance_crops[k]), look_joints.push_back(b.appearance_keypoints[k]);
+        const torch::Tensor shape = decoder_shape_input(o, pb.target_keypoints, looks, look_joints);
+        const torch::Tensor render = over_grey(model.net->decode(shape, zs));
         const torch::Tensor app = (b.appearance.index_select(0, idx) + 1) / 2;
         const torch::Tensor app_parts = b.appearance_stickman.index_select(0, idx) * b.appearance_mask.index_select(0, idx);
         sum = look_loss(render, partner, app, app_parts).sum();

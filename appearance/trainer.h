@@ -62,7 +62,7 @@ struct TrainerSettings {
 struct TrainerCallbacks {
   std::function<void(int64_t step, int64_t total)> progress;
   std::function<void(const std::vector<StepRecord>& history)> record;
-  std::function<void(int64_t step, const cv::Mat& grid)> grid;  // appearance | stickman | output | truth
+  std::function<void(int64_t step, const cv::Mat& grid)> grid;  // appearance | stickman | (part warp) | output | truth
 };
 
 struct TrainResult {

@@ -91,7 +91,7 @@ VUNetImpl::VUNetImpl(const AppearanceOptions& options) : options_(options) {
   options_.validate();
   const NetworkOptions& o = options_.network;
   const int n = o.scales(), cs = options_.stickman.channels;
-  shape_ = register_module("shape", Encoder(cs, o));
+  shape_ = register_module("shape", Encoder(o.shape_channels(options_.stickman), o));
   if (o.appearance_branch) {
     appearance_ = register_module("appearance", Encoder(3 + cs, o));
     for (int k = 0; k < o.latent_scales; ++k) {
@@ -132,16 +132,14 @@ Posterior VUNetImpl::encode(const torch::Tensor& appearance, const torch::Tensor
   return q;
 }
 
-torch::Tensor VUNetImpl::decode(const torch::Tensor& stickman, const std::vector<torch::Tensor>& z) {
-  const int64_t R = options_.network.resolution;
-  TORCH_CHECK(stickman.dim() == 4 && stickman.size(1) == options_.stickman.channels && stickman.size(2) == R &&
-                  stickman.size(3) == R,
-              "VUNet::decode: stickman must be [B, ", options_.stickman.channels, ", ", R, ", ", R, "], got ",
-              stickman.sizes());
+torch::Tensor VUNetImpl::decode(const torch::Tensor& shape, const std::vector<torch::Tensor>& z) {
+  const int64_t R = options_.network.resolution, cs = options_.network.shape_channels(options_.stickman);
+  TORCH_CHECK(shape.dim() == 4 && shape.size(1) == cs && shape.size(2) == R && shape.size(3) == R,
+              "VUNet::decode: the shape input must be [B, ", cs, ", ", R, ", ", R, "], got ", shape.sizes());
   TORCH_CHECK(appearance_.is_empty() || z.size() == heads_.size(), "VUNet::decode: ", heads_.size(),
               " latent tensors expected, got ", z.size());
   const std::vector<torch::Tensor> skips =
-      shape_(channels_last_ ? stickman.contiguous(torch::MemoryFormat::ChannelsLast) : stickman);
+      shape_(channels_last_ ? shape.contiguous(torch::MemoryFormat::ChannelsLast) : shape);
   const int n = static_cast<int>(skips.size());
   torch::Tensor x = skips[n - 1];
   for (int i = n - 1; i >= 0; --i) {
@@ -185,10 +183,10 @@ VUNet bf16_copy(VUNetImpl& net) {
   return copy;
 }
 
-torch::Tensor decode_bf16(VUNetImpl& bf16_net, const torch::Tensor& stickman, const std::vector<torch::Tensor>& z) {
+torch::Tensor decode_bf16(VUNetImpl& bf16_net, const torch::Tensor& shape, const std::vector<torch::Tensor>& z) {
   std::vector<torch::Tensor> zb;
   for (const torch::Tensor& t : z) zb.push_back(to_bf16_nhwc(t));
-  return bf16_net.decode(to_bf16_nhwc(stickman), zb).to(torch::kFloat).contiguous();
+  return bf16_net.decode(to_bf16_nhwc(shape), zb).to(torch::kFloat).contiguous();
 }
 
 KeypointRegressorImpl::KeypointRegressorImpl(const VUNetImpl& net, int64_t hidden) {

@@ -1,6 +1,7 @@
 // The variational U-Net (Esser, Sutter, Ommer, CVPR 2018) as the paper's official code builds it,
 // every size from NetworkOptions:
-//   shape encoder     stickman [B, Cs, R, R] -> features at every scale (the U-Net's skips)
+//   shape encoder     stickman [B, Cs, R, R] (+ the appearance's part warp, [B, 4, R, R], with
+//                     network.warp_appearance) -> features at every scale (the U-Net's skips)
 //   appearance encoder appearance image + its stickman [B, 3 + Cs, R, R] -> features; at the
 //                     latent_scales coarsest scales a Gaussian posterior q(z_k | appearance):
 //                     mean and log sigma, [B, C_k, r_k, r_k] each (log sigma unconstrained — the
@@ -69,9 +70,10 @@ class VUNetImpl : public torch::nn::Module {
 
   // appearance: [B, 3, R, R] in [-1, 1]; its stickman [B, Cs, R, R] in [0, 1]
   Posterior encode(const torch::Tensor& appearance, const torch::Tensor& appearance_stickman);
-  // stickman: [B, Cs, R, R]; z: Posterior sample (coarsest first; ignored without the branch)
-  // -> [B, 3 (+1), R, R]: RGB in [-1, 1] (tanh), alpha logit
-  torch::Tensor decode(const torch::Tensor& stickman, const std::vector<torch::Tensor>& z);
+  // shape: the target's stickman [B, Cs, R, R], followed with network.warp_appearance by the
+  // appearance's part warp onto it (shape_input below); z: Posterior sample (coarsest first;
+  // ignored without the branch) -> [B, 3 (+1), R, R]: RGB in [-1, 1] (tanh), alpha logit
+  torch::Tensor decode(const torch::Tensor& shape, const std::vector<torch::Tensor>& z);
 
   // Activations in channels-last (NHWC) order inside encode and decode; their inputs and outputs
   // stay NCHW. The same numbers up to rounding; what the trainer picks (channels_last_for_training).
@@ -111,6 +113,6 @@ bool channels_last_for_training(const TrainingOptions& training);
 // and output. NHWC lets oneDNN run every layer without a reorder (NCHW bf16 is ~1.4x slower), and
 // bf16 activations halve the memory traffic of the elementwise layers, where much of a render goes.
 VUNet bf16_copy(VUNetImpl& net);
-torch::Tensor decode_bf16(VUNetImpl& bf16_net, const torch::Tensor& stickman, const std::vector<torch::Tensor>& z);
+torch::Tensor decode_bf16(VUNetImpl& bf16_net, const torch::Tensor& shape, const std::vector<torch::Tensor>& z);
 
 }  // namespace reenact::appearance

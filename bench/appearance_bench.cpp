@@ -102,6 +102,10 @@ appearance::AppearanceOptions load_options(const std::string& entry, int batch) 
   if (at != std::string::npos) o.network.resolution = std::stoi(entry.substr(at + 1));
   if (batch > 0) o.training.batch = batch;
   o.validate();
+  // The PyTorch mirror (scripts/bench/appearance_step.py) has the official shape input only.
+  if (o.network.warp_appearance)
+    throw Error(ErrorCode::kConfig, "'" + path.string() + "': network.warp_appearance has no PyTorch mirror; "
+                                    "bench a config without it");
   return o;
 }
 

@@ -6,6 +6,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "appearance/appearance_model.h"
+#include "appearance/part_warp.h"
 #include "appearance/stickman.h"
 #include "io/error.h"
 
@@ -85,7 +86,8 @@ torch::Tensor joints_tensor(const std::vector<BodyKeypoints>& joints, int size) 
 }
 
 PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair<int, int>>& pairs,
-                          const std::vector<Augment>& augment, const StickmanOptions& stickman) {
+                          const std::vector<Augment>& augment, const AppearanceOptions& options) {
+  const StickmanOptions& stickman = options.stickman;
   const int S = data.crop_size;
   std::vector<cv::Mat> target, mask, target_stick, appearance, appearance_stick, appearance_mask;
   std::vector<BodyKeypoints> target_joints, appearance_joints;
@@ -123,9 +125,20 @@ PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair
     target_joints.push_back(tj);
     appearance_joints.push_back(aj);
   }
-  return {image_tensor(target), mask_tensor(mask), stickman_tensor(target_stick), joints_tensor(target_joints, S),
-          image_tensor(appearance), stickman_tensor(appearance_stick),
-          joints_tensor(appearance_joints, S), mask_tensor(appearance_mask)};
+  PairBatch out;
+  out.target = image_tensor(target), out.target_mask = mask_tensor(mask);
+  out.target_stickman = stickman_tensor(target_stick), out.target_joints = joints_tensor(target_joints, S);
+  out.target_shape = out.target_stickman;
+  if (options.network.warp_appearance) {
+    std::vector<cv::Mat> warps;
+    for (size_t b = 0; b < pairs.size(); ++b) warps.push_back(warp_parts(appearance[b], appearance_joints[b], target_joints[b], S));
+    out.target_shape = torch::cat({out.target_stickman, part_warp_tensor(warps)}, 1);
+  }
+  out.appearance = image_tensor(appearance), out.appearance_stickman = stickman_tensor(appearance_stick);
+  out.appearance_joints = joints_tensor(appearance_joints, S), out.appearance_mask = mask_tensor(appearance_mask);
+  out.appearance_crops = std::move(appearance);
+  out.appearance_keypoints = std::move(appearance_joints), out.target_keypoints = std::move(target_joints);
+  return out;
 }
 
 }  // namespace reenact::appearance::detail

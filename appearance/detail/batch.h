@@ -4,6 +4,8 @@
 
 #include <torch/types.h>
 
+#include <opencv2/core/mat.hpp>
+
 #include <Eigen/Core>
 
 #include <cstdint>
@@ -19,11 +21,15 @@ struct PairBatch {
   torch::Tensor target;           // [B, 3, S, S] RGB [-1, 1]
   torch::Tensor target_mask;      // [B, 1, S, S] [0, 1]
   torch::Tensor target_stickman;  // [B, Cs, S, S]
+  torch::Tensor target_shape;     // the decoder's input: the stickman (+ the appearance's part warp onto it)
   torch::Tensor target_joints;    // [B, 34] crop coordinates scaled to [-1, 1]
   torch::Tensor appearance;       // [B, 3, S, S]
   torch::Tensor appearance_stickman;
   torch::Tensor appearance_joints;  // [B, 34]: what the adversarial regressor must not read from the code
   torch::Tensor appearance_mask;    // [B, 1, S, S]: where the look term reads the appearance's colours
+  // The augmented frames' crops and joints, for shape inputs of other pairings (the look term).
+  std::vector<cv::Mat> appearance_crops;
+  std::vector<BodyKeypoints> appearance_keypoints, target_keypoints;
 };
 
 // The training frames of each person, and for a frame the training frames of its person that are
@@ -52,7 +58,7 @@ struct Augment {
   Eigen::Vector2f target_stretch{1, 1}, appearance_stretch{1, 1};
 };
 PairBatch make_pair_batch(const PersonDataset& data, const std::vector<std::pair<int, int>>& pairs,
-                          const std::vector<Augment>& augment, const StickmanOptions& stickman);
+                          const std::vector<Augment>& augment, const AppearanceOptions& options);
 
 // Joints in crop px -> [34] in [-1, 1].
 torch::Tensor joints_tensor(const std::vector<BodyKeypoints>& joints, int size);

@@ -19,6 +19,7 @@ network:
   dropout: 0.05        # in the residual blocks, training only
   appearance_branch: true  # false = the plain stickman -> image U-Net (the baseline of the evaluation)
   alpha: true          # also predict an alpha mask (beyond the paper: the compositor needs it)
+  warp_appearance: false  # true = the shape input also carries the appearance warped part by part onto the pose (warp.yaml)
 
 objective:
   l1_weight: 1.0       # mean |composite - truth| over RGB in [0, 1] (the official loss has L1 on the input as VGG layer 0)

@@ -1,7 +1,7 @@
 // `reenact train appearance --data person.npz --config C -o model.pt [--init M] [--minutes N]
 // [--resume]`: trains the appearance renderer. Writes a checkpoint every training.checkpoint_every
 // steps (`<out>.ckpt`; --resume continues from it), a CSV log and a loss-curve PNG next to the
-// output, preview grids (`<out stem>.grid.png`, appearance | stickman | output | truth), and the
+// output, preview grids (`<out stem>.grid.png`, appearance | stickman | (part warp) | output | truth), and the
 // model file atomically at the end — also when the --minutes budget ends the sitting (the
 // checkpoint is then kept so that a later --resume goes on). Launched as several processes
 // (scripts/dist/launch_local.sh, srun) it trains data-parallel over c10d/Gloo.

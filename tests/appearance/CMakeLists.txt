@@ -9,6 +9,8 @@ target_sources(test_appearance PRIVATE evaluation_test.cpp)
 target_sources(test_appearance PRIVATE swap_evaluation_test.cpp)
 # Stickman, crops, objective, model file, options, perceptual features.
 target_sources(test_appearance PRIVATE appearance_test.cpp)
+# The part warp (network.warp_appearance) on hand-placed poses and real frames.
+target_sources(test_appearance PRIVATE part_warp_test.cpp)
 # The fused ELU + dropout of the residual blocks.
 target_sources(test_appearance PRIVATE elu_dropout_test.cpp)
 # The shipped model (models/appearance/default.pt).

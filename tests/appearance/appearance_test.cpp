@@ -158,7 +158,7 @@ TEST(PairBatch, AugmentationMirrorsThePairAndLeavesTheDatasetAlone) {
   const cv::Mat before = d.frames[0].image.clone();
   detail::Augment flip;
   flip.flip = true, flip.gain = 1.1f;
-  const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {flip}, StickmanOptions{});
+  const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {flip}, AppearanceOptions{});
   EXPECT_EQ(cv::norm(before, d.frames[0].image, cv::NORM_INF), 0);  // the shared frame is untouched
   EXPECT_EQ(cv::countNonZero(d.frames[0].mask.colRange(0, 8)), 8 * 32);
   // The batch's mask is mirrored: the person's columns are now on the right.
@@ -176,7 +176,7 @@ TEST(PairBatch, StretchMovesImageMaskAndJointsTogetherAndHueTurnsBothFrames) {
   const PersonDataset d = two_frames(128, [] { return cv::Mat(128, 128, CV_8UC3, cv::Scalar(40, 40, 200)); }, mask);  // red (BGR)
   detail::Augment a;
   a.target_stretch = {1.25f, 1.0f}, a.appearance_stretch = {0.8f, 1.1f}, a.hue_deg = 120;
-  const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {a}, StickmanOptions{});
+  const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}}, {a}, AppearanceOptions{});
   // Mask columns 48..79 about the centre 64, x 1.25: 44..84.
   const torch::Tensor cols = b.target_mask[0][0].mean(0);
   EXPECT_GT(cols[46].item<float>(), 0.3f);
