@@ -4,6 +4,7 @@
 #include <torch/torch.h>
 
 #include "appearance/appearance_model.h"
+#include "appearance/evaluation.h"
 #include "appearance/part_warp.h"
 #include "io/error.h"
 
@@ -75,17 +76,6 @@ void Renderer::set_appearance(const std::vector<cv::Mat>& crops, const std::vect
   code_->crops = crops, code_->joints = joints;
 }
 
-namespace {
-
-// Mean joint distance of two poses once their pelvises are put on each other.
-float pose_distance(const BodyKeypoints& a, const BodyKeypoints& b) {
-  float sum = 0;
-  for (int j = 0; j < 17; ++j) sum += ((a.px[j] - a.px[0]) - (b.px[j] - b.px[0])).norm();
-  return sum / 17;
-}
-
-}  // namespace
-
 std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& poses, int batch) {
   const bool branch = model_->options.network.appearance_branch;
   if (branch && code_->z.empty()) throw Error(ErrorCode::kInternal, "Renderer::render before set_appearance");
@@ -101,9 +91,7 @@ std::vector<RenderedCrop> Renderer::render(const std::vector<BodyKeypoints>& pos
     if (model_->options.network.warp_appearance) {
       if (code_->crops.empty()) throw Error(ErrorCode::kInternal, "Renderer::render before set_appearance");
       for (const BodyKeypoints& p : chunk) {
-        size_t best = 0;
-        for (size_t r = 1; r < code_->joints.size(); ++r)
-          if (pose_distance(p, code_->joints[r]) < pose_distance(p, code_->joints[best])) best = r;
+        const int best = nearest_pose(p, code_->joints);
         looks.push_back(code_->crops[best]), look_joints.push_back(code_->joints[best]);
       }
     }

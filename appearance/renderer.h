@@ -7,7 +7,10 @@
 // its time on CPUs with native bf16 dot products (AVX512-BF16, AMX) and renders the same picture
 // to within a grey level or two; kAuto picks bf16 only on such CPUs (elsewhere oneDNN emulates it,
 // slower than float32).
-// State: the appearance code; set_appearance() replaces it. Heavy: the model, shared read-only.
+// A model with network.warp_appearance also takes, for each pose, the reference crop whose pose is
+// nearest to it, warped part by part onto that pose (appearance/part_warp.h).
+// State: the appearance code (and the reference crops); set_appearance() replaces it.
+// Heavy: the model, shared read-only.
 //
 //   Renderer r(model);
 //   r.set_appearance({crop}, {crop_joints});
