@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <map>
 #include <sstream>
 
 #include "appearance/appearance_model.h"
@@ -122,7 +123,7 @@ struct Tally {
   bool image_metrics = true;
   int frames = 0, pairs = 0;
   double psnr = 0, ssim = 0, l1_masked = 0, l1 = 0;
-  PoseAgreement pose;
+  PoseAgreement pose, pose_vs_real;
   double flicker_pred = 0, flicker_truth = 0;
 
   AppearanceScores scores(const std::string& method) const {
@@ -134,6 +135,7 @@ struct Tally {
     s.psnr = psnr / n, s.ssim = ssim / n, s.l1_masked = l1_masked / n, s.l1 = l1 / n;
     s.pose_error = detail::pose_error(pose);
     s.pose_missed = missed_rate(pose);
+    s.pose_error_vs_real = detail::pose_error(pose_vs_real);
     s.flicker = pairs > 0 ? flicker_pred / flicker_truth : kNaN;
     return s;
   }
@@ -145,8 +147,9 @@ struct Previous {
   cv::Mat pred, truth, mask;
 };
 
+// real: MoveNet's keypoints on the real frame's composite.
 void score_frame(Tally& t, Previous& prev, const cv::Mat& pred, const PersonFrame& f, const MoveNet& movenet,
-                 const AppearanceEvalOptions& o) {
+                 const std::array<Eigen::Vector3f, 17>& real, const AppearanceEvalOptions& o) {
   const cv::Mat truth = composite_over_grey(f.image, f.mask);
   if (t.image_metrics) {
     t.psnr += psnr(pred, truth);
@@ -154,7 +157,9 @@ void score_frame(Tally& t, Previous& prev, const cv::Mat& pred, const PersonFram
     t.l1_masked += masked_l1(pred, truth, f.mask, o.mask_dilation_px);
     t.l1 += mean_abs_difference(pred, truth);
   }
-  accumulate(t.pose, judge_pose(movenet, pred, f.joints, o.min_keypoint_score));
+  const std::array<Eigen::Vector3f, 17> judged = movenet.keypoints(pred);
+  accumulate(t.pose, pose_agreement(judged, f.joints, o.min_keypoint_score));
+  accumulate(t.pose_vs_real, judge_agreement(judged, real, f.joints, o.min_keypoint_score));
   if (f.frame == prev.frame + 1) {
     const auto [p, q] = flicker_terms(prev.pred, pred, prev.truth, truth, prev.mask, f.mask);
     if (!std::isnan(p)) t.flicker_pred += p, t.flicker_truth += q, ++t.pairs;
@@ -170,6 +175,16 @@ struct Scorer {
   const AppearanceEvalOptions& options;
   const AppearanceEvalProgress& progress;
   int64_t done = 0, total = 0;
+  std::map<int, std::array<Eigen::Vector3f, 17>> real_keypoints;  // per data.frames index, judged once
+
+  const std::array<Eigen::Vector3f, 17>& real(int index) {
+    auto it = real_keypoints.find(index);
+    if (it == real_keypoints.end()) {
+      const PersonFrame& f = data.frames[index];
+      it = real_keypoints.emplace(index, movenet.keypoints(composite_over_grey(f.image, f.mask))).first;
+    }
+    return it->second;
+  }
 
   AppearanceScores score(const std::string& method, bool image_metrics, const Predict& predict) {
     Tally t;
@@ -180,7 +195,8 @@ struct Scorer {
         const std::vector<int> chunk(plan.held.begin() + i,
                                      plan.held.begin() + std::min(plan.held.size(), i + options.render_batch));
         const std::vector<cv::Mat> preds = predict(plan, chunk);
-        for (size_t k = 0; k < chunk.size(); ++k) score_frame(t, prev, preds.at(k), data.frames[chunk[k]], movenet, options);
+        for (size_t k = 0; k < chunk.size(); ++k)
+          score_frame(t, prev, preds.at(k), data.frames[chunk[k]], movenet, real(chunk[k]), options);
         done += static_cast<int64_t>(chunk.size());
         if (progress) progress(method, done, total);
       }
@@ -255,12 +271,13 @@ std::vector<AppearanceScores> evaluate_appearance(const std::vector<EvaluatedMod
 
 std::string to_markdown(const std::vector<AppearanceScores>& rows) {
   std::ostringstream s;
-  s << "| method | frames | PSNR (dB) | SSIM | L1 in mask | L1 crop | pose error (torso) | missed | flicker |\n"
-    << "|---|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+  s << "| method | frames | PSNR (dB) | SSIM | L1 in mask | L1 crop | pose error (torso) | missed | "
+       "vs MoveNet on real | flicker |\n"
+    << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   for (const AppearanceScores& r : rows)
     s << "| " << r.method << " | " << r.frames << " | " << cell(r.psnr, 2) << " | " << cell(r.ssim, 4) << " | "
       << cell(r.l1_masked, 4) << " | " << cell(r.l1, 4) << " | " << cell(r.pose_error, 3) << " | "
-      << percent_cell(r.pose_missed) << " | " << cell(r.flicker, 2)
+      << percent_cell(r.pose_missed) << " | " << cell(r.pose_error_vs_real, 3) << " | " << cell(r.flicker, 2)
       << " |\n";
   return s.str();
 }
@@ -278,6 +295,7 @@ std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceE
       << ", \"pairs\": " << r.pairs << ", \"psnr\": " << json_number(r.psnr) << ", \"ssim\": " << json_number(r.ssim)
       << ", \"l1_masked\": " << json_number(r.l1_masked) << ", \"l1\": " << json_number(r.l1)
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
+      << ", \"pose_error_vs_real\": " << json_number(r.pose_error_vs_real)
       << ", \"flicker\": " << json_number(r.flicker) << "}";
   }
   s << "]";

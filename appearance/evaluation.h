@@ -23,6 +23,9 @@
 //                  lengths of the conditioning pose (shoulder midpoint to hip midpoint), over
 //                  keypoints with score >= min_keypoint_score (FOMM's AKD)
 //   pose_missed    the share of those 12 keypoints scored below min_keypoint_score (FOMM's MKR)
+//   pose_error_vs_real  the same judge on the prediction vs on the real frame (judge_agreement:
+//                  FOMM's AKD as FOMM computes it, one detector on both). pose_error's floor is
+//                  the two detectors' disagreement (its "real frames" row); this one's is 0.
 //   flicker        over consecutive held-out frames (frame index t and t − 1): mean over pairs of
 //                  mean |pred_t − pred_{t−1}| inside the union of the two truth masks, divided by
 //                  the same for the truth composites (1 = as steady as the video; > 1 flickers)
@@ -86,6 +89,7 @@ struct AppearanceScores {
   double l1 = 0;           // [0, 1] (NaN for the real frames)
   double pose_error = 0;   // torso lengths (NaN when no keypoint was detected)
   double pose_missed = 0;  // fraction of the 12 shared keypoints
+  double pose_error_vs_real = 0;  // torso lengths, against MoveNet on the real frame (judge_agreement)
   double flicker = 0;      // ratio (NaN without consecutive held-out frames)
 };
 
@@ -202,5 +206,10 @@ struct PoseAgreement {
 // coco: MoveNet's 17 keypoints as (x, y) in the conditioning's pixels and score.
 PoseAgreement pose_agreement(const std::array<Eigen::Vector3f, 17>& coco, const BodyKeypoints& conditioning,
                              double min_score);
+// The judge against itself (FOMM's AKD proper): MoveNet on the render vs MoveNet on the real
+// frame, at the 12 shared body keypoints the judge finds on the real frame (score >= min_score);
+// of those, the render's below min_score are missed. Torso lengths of the conditioning pose.
+PoseAgreement judge_agreement(const std::array<Eigen::Vector3f, 17>& render, const std::array<Eigen::Vector3f, 17>& real,
+                              const BodyKeypoints& conditioning, double min_score);
 
 }  // namespace reenact::appearance

@@ -181,4 +181,20 @@ PoseAgreement pose_agreement(const std::array<Eigen::Vector3f, 17>& coco, const 
   return a;
 }
 
+PoseAgreement judge_agreement(const std::array<Eigen::Vector3f, 17>& render, const std::array<Eigen::Vector3f, 17>& real,
+                              const BodyKeypoints& conditioning, double min_score) {
+  const double torso = std::max(torso_length_px(conditioning), 1e-6);
+  PoseAgreement a;
+  for (int k = 0; k < 17; ++k) {
+    if (kH36mFromCoco[k] < 0 || real[k].z() < min_score) continue;
+    if (render[k].z() < min_score) {
+      ++a.missed;
+      continue;
+    }
+    a.distance_sum += (render[k].head<2>() - real[k].head<2>()).norm() / torso;
+    ++a.detected;
+  }
+  return a;
+}
+
 }  // namespace reenact::appearance

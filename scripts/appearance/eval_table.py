@@ -11,7 +11,8 @@ import sys
 
 COLUMNS = [("psnr", "PSNR dB", "{:.2f}"), ("ssim", "SSIM", "{:.3f}"), ("l1_masked", "masked L1", "{:.4f}"),
            ("l1", "L1", "{:.4f}"), ("pose_error", "pose error (torso)", "{:.3f}"),
-           ("pose_missed", "missed kp", "{:.1%}"), ("flicker", "flicker", "{:.2f}")]
+           ("pose_missed", "missed kp", "{:.1%}"), ("pose_error_vs_real", "vs MoveNet on real", "{:.3f}"),
+           ("flicker", "flicker", "{:.2f}")]
 
 
 def cell(value, fmt):

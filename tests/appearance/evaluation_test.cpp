@@ -148,6 +148,28 @@ TEST(EvalMetrics, PoseAgreementUsesTheTwelveSharedJointsInTorsoLengths) {
   EXPECT_EQ(kH36mFromCoco[12], 1);
 }
 
+TEST(EvalMetrics, JudgeAgreementComparesTheJudgeWithItselfOnTheRealFrame) {
+  const BodyKeypoints joints = figure(5);  // torso 30 px
+  std::array<Eigen::Vector3f, 17> real, render;
+  for (int k = 0; k < 17; ++k) {
+    const int j = kH36mFromCoco[k];
+    // The judge reads the real frame 6 px right of the conditioning joints: the detectors disagree.
+    real[k] = j >= 0 ? Eigen::Vector3f(joints.px[j].x() + 6, joints.px[j].y(), 0.9f) : Eigen::Vector3f(0, 0, 0.9f);
+  }
+  render = real;
+  EXPECT_NEAR(pose_agreement(render, joints, 0.3).distance_sum / 12, 0.2, 1e-6);  // vs the conditioning
+  PoseAgreement same = judge_agreement(render, real, joints, 0.3);
+  EXPECT_EQ(same.detected, 12);  // the 12 body keypoints only, not the face's
+  EXPECT_NEAR(same.distance_sum, 0.0, 1e-9);
+  render[9].y() += 15;    // left wrist half a torso off
+  render[16].z() = 0.1f;  // right ankle missed on the render
+  real[15].z() = 0.1f;    // left ankle not found on the real frame: not counted at all
+  const PoseAgreement a = judge_agreement(render, real, joints, 0.3);
+  EXPECT_EQ(a.detected, 10);
+  EXPECT_EQ(a.missed, 1);
+  EXPECT_NEAR(a.distance_sum, 0.5, 1e-6);
+}
+
 TEST(EvalOptions, BadScoreThresholdIsConfigErrorNamingField) {
   AppearanceEvalOptions o;
   o.min_keypoint_score = 1.5;

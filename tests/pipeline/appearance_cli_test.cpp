@@ -161,6 +161,13 @@ TEST(AppearanceCli, TrainsResumesFineTunesRendersAndEvaluates) {
   EXPECT_EQ(j["rows"][1]["method"], "nearest neighbour");
   EXPECT_GT(j["rows"][0]["psnr"].get<double>(), 10);
   EXPECT_GT(j["rows"][1]["ssim"].get<double>(), 0.3);
+  // The judge against itself on the real frames is 0 by definition, wherever it finds keypoints.
+  const auto& real = j["rows"].back();
+  EXPECT_EQ(real["method"], "real frames");
+  if (!real["pose_error_vs_real"].is_null()) {
+    EXPECT_EQ(real["pose_error_vs_real"].get<double>(), 0.0);
+  }
+  EXPECT_TRUE(j["rows"][0].contains("pose_error_vs_real"));
 
   // A model from a 128² config refuses 32² data: exit code 5 naming the fix, nothing written.
   const auto size = run("train appearance --config " + shell_quote(tmp.file("tiny128.yaml")) + " --data " +
