@@ -421,7 +421,8 @@ TEST(AppearanceModelFile, WrongFilesAndResolutionsAreModelErrors) {
 }
 
 TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
-  for (const char* name : {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "hue_stretch.yaml", "look.yaml"}) {
+  for (const char* name :
+       {"cpu.yaml", "paper.yaml", "unet.yaml", "l1_only.yaml", "hue_stretch.yaml", "look.yaml", "warp.yaml"}) {
     const AppearanceOptions o = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/" + name);
     EXPECT_EQ(to_yaml(parse_appearance_options(to_yaml(o), "round trip")), to_yaml(o)) << name;
   }
@@ -436,6 +437,11 @@ TEST(AppearanceOptions, ConfigsLoadAndRoundTripAndBadValuesNameTheField) {
   EXPECT_EQ(paper.training.augment_hue, 0.0);
   EXPECT_EQ(paper.objective.look_weight, 0.0);
   EXPECT_EQ(read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/look.yaml").objective.look_weight, 1.0);
+  const AppearanceOptions warp = read_appearance_options(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/warp.yaml");
+  EXPECT_TRUE(warp.network.warp_appearance);
+  EXPECT_FALSE(paper.network.warp_appearance);
+  EXPECT_EQ(warp.network.shape_channels(warp.stickman), 3 + 4);
+  EXPECT_TRUE(parse_appearance_options(to_yaml(warp), "round trip").network.warp_appearance);
   try {
     parse_appearance_options("objective:\n  perceptual: none\ntraining:\n  augment_stretch: 0.5\n", "x.yaml");
     FAIL();

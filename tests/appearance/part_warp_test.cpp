@@ -180,6 +180,16 @@ TEST(PartWarp, TrainingAndRenderingGiveTheDecoderTheSameShapeInput) {
   // The render depends on the appearance crop through the warp, with the code held fixed.
   const torch::Tensor other = decoder_shape_input(m->options, {d.frames[t].joints}, {d.frames[t].image}, {d.frames[t].joints});
   EXPECT_GT((m->net->decode(other, q.sample(false)) - trained).abs().max().item<float>(), 1e-3f);
+
+  // The model file carries the warp: loaded, it builds the same input and renders the same.
+  test::TempDir tmp;
+  save_appearance_model(*m, tmp.file("warp.pt"));
+  const auto back = std::make_shared<AppearanceModel>(load_appearance_model(tmp.file("warp.pt")));
+  EXPECT_TRUE(back->options.network.warp_appearance);
+  Renderer rb(back, RenderPrecision::kFloat32);
+  rb.set_appearance({d.frames[a].image}, {d.frames[a].joints});
+  const RenderedCrop again = rb.render({d.frames[t].joints}).front();
+  EXPECT_EQ(cv::norm(again.bgr, out.bgr, cv::NORM_INF), 0);
 }
 
 }  // namespace
