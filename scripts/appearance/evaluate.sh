@@ -88,8 +88,9 @@ for t in $TARGETS; do
   wanted finetune && [ $generic_done = 1 ] && train "$name.finetune" "$OUT/$name.npz" "$FINETUNE_MIN" \
     --init "$OUT/generic.pt" --config configs/appearance/cpu.yaml
   for m in scratch l1_only finetune; do
-    [ -f "$OUT/$name.$m.pt" ] && [ ! -f "$OUT/$name.$m.pt.ckpt" ] || continue
-    unet=""; [ -f "$OUT/$name.unet.pt" ] && [ ! -f "$OUT/$name.unet.pt.ckpt" ] && unet="--baseline-unet $OUT/$name.unet.pt"
+    # .done: the run used its budget (a run ended by it keeps its checkpoint, for a longer --resume).
+    [ -f "$OUT/$name.$m.pt" ] && [ -f "$OUT/$name.$m.done" ] || continue
+    unet=""; [ -f "$OUT/$name.unet.pt" ] && [ -f "$OUT/$name.unet.done" ] && unet="--baseline-unet $OUT/$name.unet.pt"
     [ -s "$OUT/$name.$m.json" ] || $R eval appearance --model "$OUT/$name.$m.pt" --data "$OUT/$name.npz" \
       $unet --json > "$OUT/$name.$m.json"
   done
