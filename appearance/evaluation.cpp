@@ -91,6 +91,17 @@ PoseAgreement judge_pose(const MoveNet& movenet, const cv::Mat& composite, const
 
 void accumulate(PoseAgreement& sum, const PoseAgreement& a) {
   sum.distance_sum += a.distance_sum, sum.detected += a.detected, sum.missed += a.missed;
+  for (int p = 0; p < kBodyParts; ++p) {
+    sum.part_distance_sum[p] += a.part_distance_sum[p];
+    sum.part_detected[p] += a.part_detected[p], sum.part_missed[p] += a.part_missed[p];
+  }
+}
+
+// One part of the sums as a PoseAgreement of its own, for pose_error and missed_rate.
+PoseAgreement part_of(const PoseAgreement& sum, int part) {
+  PoseAgreement a;
+  a.distance_sum = sum.part_distance_sum[part], a.detected = sum.part_detected[part], a.missed = sum.part_missed[part];
+  return a;
 }
 
 double pose_error(const PoseAgreement& sum) { return sum.detected > 0 ? sum.distance_sum / sum.detected : kNaN; }
@@ -136,6 +147,10 @@ struct Tally {
     s.pose_error = detail::pose_error(pose);
     s.pose_missed = missed_rate(pose);
     s.pose_error_vs_real = detail::pose_error(pose_vs_real);
+    for (int p = 0; p < kBodyParts; ++p) {
+      s.pose_error_by_part[p] = detail::pose_error(part_of(pose, p));
+      s.pose_missed_by_part[p] = missed_rate(part_of(pose, p));
+    }
     s.flicker = pairs > 0 ? flicker_pred / flicker_truth : kNaN;
     return s;
   }
@@ -296,7 +311,11 @@ std::string to_json(const std::vector<AppearanceScores>& rows, const AppearanceE
       << ", \"l1_masked\": " << json_number(r.l1_masked) << ", \"l1\": " << json_number(r.l1)
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
       << ", \"pose_error_vs_real\": " << json_number(r.pose_error_vs_real)
-      << ", \"flicker\": " << json_number(r.flicker) << "}";
+      << ", \"flicker\": " << json_number(r.flicker) << ", \"pose_by_part\": {";
+    for (int p = 0; p < kBodyParts; ++p)
+      s << (p ? ", " : "") << "\"" << kBodyPartNames[p] << "\": {\"error\": " << json_number(r.pose_error_by_part[p])
+        << ", \"missed\": " << json_number(r.pose_missed_by_part[p]) << "}";
+    s << "}}";
   }
   s << "]";
   if (!swaps.empty()) s << ", \"swaps\": " << swaps_json(swaps);

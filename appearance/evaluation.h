@@ -64,6 +64,13 @@
 
 namespace reenact::appearance {
 
+// The 12 shared keypoints in left/right pairs (COCO 5+6, 7+8, …, 15+16), for the per-part numbers.
+inline constexpr int kBodyParts = 6;
+inline constexpr std::array<const char*, kBodyParts> kBodyPartNames = {"shoulders", "elbows", "wrists",
+                                                                       "hips",      "knees",  "ankles"};
+// Part of COCO keypoint k (5..16); -1 for the face keypoints.
+inline constexpr int body_part_of_coco(int k) { return k >= 5 ? (k - 5) / 2 : -1; }
+
 struct AppearanceModel;
 
 struct AppearanceEvalOptions {
@@ -91,6 +98,8 @@ struct AppearanceScores {
   double pose_missed = 0;  // fraction of the 12 shared keypoints
   double pose_error_vs_real = 0;  // torso lengths, against MoveNet on the real frame (judge_agreement)
   double flicker = 0;      // ratio (NaN without consecutive held-out frames)
+  // pose_error and pose_missed per part (kBodyPartNames), NaN where the part has no keypoint.
+  std::array<double, kBodyParts> pose_error_by_part{}, pose_missed_by_part{};
 };
 
 // A model to score and its row name. A model whose network has no appearance branch is rendered
@@ -202,6 +211,9 @@ struct PoseAgreement {
   double distance_sum = 0;  // sum over detected keypoints of distance / torso length
   int detected = 0;         // shared keypoints scored >= min_score
   int missed = 0;           // shared keypoints scored below
+  // The same, per part (kBodyPartNames): where the judge and the pose part ways.
+  std::array<double, kBodyParts> part_distance_sum{};
+  std::array<int, kBodyParts> part_detected{}, part_missed{};
 };
 // coco: MoveNet's 17 keypoints as (x, y) in the conditioning's pixels and score.
 PoseAgreement pose_agreement(const std::array<Eigen::Vector3f, 17>& coco, const BodyKeypoints& conditioning,

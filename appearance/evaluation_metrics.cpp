@@ -171,12 +171,14 @@ PoseAgreement pose_agreement(const std::array<Eigen::Vector3f, 17>& coco, const 
   for (int k = 0; k < 17; ++k) {
     const int j = kH36mFromCoco[k];
     if (j < 0) continue;
+    const int part = body_part_of_coco(k);
     if (coco[k].z() < min_score) {
-      ++a.missed;
+      ++a.missed, ++a.part_missed[part];
       continue;
     }
-    a.distance_sum += (coco[k].head<2>() - conditioning.px[j]).norm() / torso;
-    ++a.detected;
+    const double d = (coco[k].head<2>() - conditioning.px[j]).norm() / torso;
+    a.distance_sum += d, a.part_distance_sum[part] += d;
+    ++a.detected, ++a.part_detected[part];
   }
   return a;
 }
@@ -187,12 +189,14 @@ PoseAgreement judge_agreement(const std::array<Eigen::Vector3f, 17>& render, con
   PoseAgreement a;
   for (int k = 0; k < 17; ++k) {
     if (kH36mFromCoco[k] < 0 || real[k].z() < min_score) continue;
+    const int part = body_part_of_coco(k);
     if (render[k].z() < min_score) {
-      ++a.missed;
+      ++a.missed, ++a.part_missed[part];
       continue;
     }
-    a.distance_sum += (render[k].head<2>() - real[k].head<2>()).norm() / torso;
-    ++a.detected;
+    const double d = (render[k].head<2>() - real[k].head<2>()).norm() / torso;
+    a.distance_sum += d, a.part_distance_sum[part] += d;
+    ++a.detected, ++a.part_detected[part];
   }
   return a;
 }

@@ -1,7 +1,8 @@
 #!/usr/bin/python3
 """Markdown tables from `reenact eval appearance --json` files (scripts/appearance/evaluate.sh).
 
-One table per file (named <person>.<run>.json): every method's row, the model's first.
+One table per file (named <person>.<run>.json): every method's row, the model's first; then the
+pose error per pair of keypoints (missed share in brackets) where the file has it.
   scripts/appearance/eval_table.py eval-appearance/*.json
 """
 import json
@@ -31,6 +32,15 @@ def main(paths):
         for row in data["rows"]:
             cells = [cell(row.get(k), fmt) for k, _, fmt in COLUMNS]
             print(f"| {row['method']} | {row['frames']} | " + " | ".join(cells) + " |")
+        parts = [r for r in data["rows"] if r.get("pose_by_part")]
+        if parts:
+            # Pose error (torso lengths) and missed keypoints per pair of keypoints: where renders lose the pose.
+            names = list(parts[0]["pose_by_part"])
+            print("\n| method | " + " | ".join(names) + " |\n|---|" + "---|" * len(names))
+            for r in parts:
+                cells = [f"{cell(r['pose_by_part'][n].get('error'), '{:.3f}')} ({cell(r['pose_by_part'][n].get('missed'), '{:.0%}')})"
+                         for n in names]
+                print(f"| {r['method']} | " + " | ".join(cells) + " |")
         if data.get("swaps"):
             # Identity swaps: look of one person, poses of another (look match: renders wearing the look's colours).
             print("\n| look of | poses of | frames | pose error (torso) | missed kp | look match |\n|---|---|---|---|---|---|")

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 
 #include <opencv2/core.hpp>
 
@@ -143,6 +144,17 @@ TEST(EvalMetrics, PoseAgreementUsesTheTwelveSharedJointsInTorsoLengths) {
   EXPECT_EQ(a.detected, 11);
   EXPECT_EQ(a.missed, 1);  // the face keypoints (score 0) are not among the shared ones
   EXPECT_NEAR(a.distance_sum, 0.5, 1e-6);
+  // Per part: the wrists carry all the distance, the ankles the miss.
+  EXPECT_EQ(std::string(kBodyPartNames[body_part_of_coco(9)]), "wrists");
+  EXPECT_EQ(std::string(kBodyPartNames[body_part_of_coco(16)]), "ankles");
+  EXPECT_NEAR(a.part_distance_sum[2], 0.5, 1e-6);
+  EXPECT_EQ(a.part_detected[2], 2);
+  EXPECT_EQ(a.part_detected[5], 1);
+  EXPECT_EQ(a.part_missed[5], 1);
+  for (int p : {0, 1, 3, 4}) {
+    EXPECT_NEAR(a.part_distance_sum[p], 0.0, 1e-6) << kBodyPartNames[p];
+    EXPECT_EQ(a.part_detected[p] + a.part_missed[p], 2) << kBodyPartNames[p];
+  }
   // COCO left wrist (9) is H36M l_wrist (13), COCO right hip (12) is r_hip (1).
   EXPECT_EQ(kH36mFromCoco[9], 13);
   EXPECT_EQ(kH36mFromCoco[12], 1);

@@ -168,6 +168,16 @@ TEST(AppearanceCli, TrainsResumesFineTunesRendersAndEvaluates) {
     EXPECT_EQ(real["pose_error_vs_real"].get<double>(), 0.0);
   }
   EXPECT_TRUE(j["rows"][0].contains("pose_error_vs_real"));
+  // The pose numbers per part: six pairs of keypoints, each with its error and missed share.
+  ASSERT_TRUE(j["rows"][0].contains("pose_by_part"));
+  EXPECT_EQ(j["rows"][0]["pose_by_part"].size(), 6u);
+  for (const char* part : {"shoulders", "elbows", "wrists", "hips", "knees", "ankles"}) {
+    ASSERT_TRUE(j["rows"][0]["pose_by_part"].contains(part)) << part;
+    const auto& missed = j["rows"][0]["pose_by_part"][part]["missed"];
+    if (!missed.is_null()) {
+      EXPECT_LE(missed.get<double>(), 1.0) << part;
+    }
+  }
 
   // A model from a 128² config refuses 32² data: exit code 5 naming the fix, nothing written.
   const auto size = run("train appearance --config " + shell_quote(tmp.file("tiny128.yaml")) + " --data " +
