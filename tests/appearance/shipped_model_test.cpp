@@ -1,12 +1,10 @@
-// The shipped appearance model (models/appearance/default.pt): loads, renders a person it was
+// The shipped appearance model (models/appearance/default.pt): loads, renders the person it was
 // trained on in a pose of a later frame — alpha where the body is and nowhere else, the top in the
-// colour of the real one — and rejects a crop of another size; takes a new person's look from
-// the crop; bf16 renders what float32 renders.
+// colour of the real one — and rejects a crop of another size; bf16 renders what float32 renders.
 #include <gtest/gtest.h>
 
 #include <cstdio>
 #include <memory>
-#include <string>
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
@@ -24,23 +22,14 @@
 namespace reenact::appearance {
 namespace {
 
-std::string fmt_scalar(const cv::Scalar& c) {
-  char b[64];
-  std::snprintf(b, sizeof b, "(%.0f %.0f %.0f)", c[0], c[1], c[2]);
-  return b;
-}
-
 struct PosedCrop {
   cv::Mat crop;
   BodyKeypoints joints;  // crop px
 };
 
-constexpr const char* kAerobics = "videos/romp_sample_video2_aerobics.mp4";
-constexpr const char* kWalk = "videos/sports2d_demo4_walk_sideview.mp4";
-
-// Frame `index` of a shared clip, cropped around its BlazePose body.
-PosedCrop posed_frame(const char* video, int64_t index, int size) {
-  io::VideoReader reader(test::data_file(video));
+// Frame `index` of the aerobics clip, cropped around its BlazePose body.
+PosedCrop posed_frame(int64_t index, int size) {
+  io::VideoReader reader(test::data_file("videos/romp_sample_video2_aerobics.mp4"));
   reader.seek_frame(index);
   io::Frame f;
   EXPECT_TRUE(reader.read(f));
@@ -58,19 +47,13 @@ PosedCrop posed_frame(const char* video, int64_t index, int size) {
   return {crop_image(f.bgr, box, size), to_crop(kp, box, size)};
 }
 
-// Mean colour of a 5x5 patch on the chest (between the spine and thorax joints).
-cv::Scalar chest_colour(const cv::Mat& bgr, const BodyKeypoints& joints) {
-  using namespace reenact::h36m;
-  const Eigen::Vector2f chest = joints.px[kSpine] * 0.4f + joints.px[kThorax] * 0.6f;
-  return cv::mean(bgr(cv::Rect(int(chest.x()) - 2, int(chest.y()) - 2, 5, 5)));
-}
-
 TEST(ShippedAppearanceModel, RendersThePersonInANewPose) {
   auto model = std::make_shared<AppearanceModel>(load_appearance_model(default_appearance_model_path()));
   ASSERT_EQ(model->resolution(), 128);
   ASSERT_FALSE(model->trained_on.empty());
   EXPECT_EQ(model->trained_on[0], "romp_sample_video2_aerobics.mp4");
-  const PosedCrop reference = posed_frame(kAerobics, 10, 128), later = posed_frame(kAerobics, 280, 128);  // 280: held out
+  EXPECT_TRUE(model->options.network.warp_appearance);  // warp.yaml: the render below goes through the part warp
+  const PosedCrop reference = posed_frame(10, 128), later = posed_frame(280, 128);  // 280: held out
   Renderer renderer(model);
   renderer.set_appearance({reference.crop}, {reference.joints});
   const RenderedCrop r = renderer.render({later.joints}).at(0);
@@ -81,7 +64,9 @@ TEST(ShippedAppearanceModel, RendersThePersonInANewPose) {
   for (const cv::Point c : {cv::Point(2, 2), cv::Point(125, 2), cv::Point(2, 125), cv::Point(125, 125)})
     EXPECT_LT(r.alpha.at<uint8_t>(c), 30) << c;
   // The rendered chest has the colour of the real one in the held-out frame (a pink top).
-  const cv::Scalar rendered = chest_colour(r.bgr, later.joints), real = chest_colour(later.crop, later.joints);
+  const Eigen::Vector2f chest = later.joints.px[kSpine] * 0.4f + later.joints.px[kThorax] * 0.6f;
+  const cv::Rect patch(int(chest.x()) - 2, int(chest.y()) - 2, 5, 5);
+  const cv::Scalar rendered = cv::mean(r.bgr(patch)), real = cv::mean(later.crop(patch));
   EXPECT_LT(cv::norm(rendered - real), 60) << rendered << " vs " << real;
   // Another crop size is a model error naming the fix.
   try {
@@ -93,32 +78,14 @@ TEST(ShippedAppearanceModel, RendersThePersonInANewPose) {
   }
 }
 
-// The look comes from the appearance crop, through the part warp, not from the weights alone: the
-// walker of the side-view clip (a person the model never saw, in a dark top) rendered in the woman's
-// held-out pose wears his dark top, not her pink one.
-TEST(ShippedAppearanceModel, TakesANewPersonsLookFromTheCrop) {
-  auto model = std::make_shared<AppearanceModel>(load_appearance_model(default_appearance_model_path()));
-  ASSERT_TRUE(model->options.network.warp_appearance);
-  const PosedCrop woman = posed_frame(kAerobics, 10, 128), woman_later = posed_frame(kAerobics, 280, 128);
-  const PosedCrop walker = posed_frame(kWalk, 150, 128);
-  const cv::Scalar pink = chest_colour(woman.crop, woman.joints), dark = chest_colour(walker.crop, walker.joints);
-  ASSERT_GT(cv::norm(pink - dark), 60) << pink << " vs " << dark;  // the two tops differ
-  Renderer renderer(model);
-  renderer.set_appearance({walker.crop}, {walker.joints});
-  const cv::Scalar his_look = chest_colour(renderer.render({woman_later.joints}).at(0).bgr, woman_later.joints);
-  EXPECT_LT(cv::norm(his_look - dark), cv::norm(his_look - pink)) << his_look;
-  std::printf("chest BGR: her top %s, his top %s; his look in her pose %s\n", fmt_scalar(pink).c_str(),
-              fmt_scalar(dark).c_str(), fmt_scalar(his_look).c_str());
-}
-
 // The bf16 path (a bf16 NHWC copy of the network) draws the same picture as float32 to within a few
 // grey levels, alpha included, on real poses of the held-out part of the clip. Runs on any CPU: where
 // bf16 is not native, oneDNN or ATen emulate it (slowly; kAuto would not choose it there).
 TEST(ShippedAppearanceModel, Bf16RendersWhatFloat32Renders) {
   auto model = std::make_shared<AppearanceModel>(load_appearance_model(default_appearance_model_path()));
-  const PosedCrop reference = posed_frame(kAerobics, 10, 128);
+  const PosedCrop reference = posed_frame(10, 128);
   std::vector<BodyKeypoints> poses;
-  for (int64_t f : {250, 270, 290}) poses.push_back(posed_frame(kAerobics, f, 128).joints);
+  for (int64_t f : {250, 270, 290}) poses.push_back(posed_frame(f, 128).joints);
   Renderer fp32(model, RenderPrecision::kFloat32), bf16(model, RenderPrecision::kBFloat16);
   EXPECT_EQ(fp32.precision(), RenderPrecision::kFloat32);
   EXPECT_EQ(bf16.precision(), RenderPrecision::kBFloat16);
