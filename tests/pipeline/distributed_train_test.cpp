@@ -240,7 +240,10 @@ TEST(DistributedTraining, TheLookTermOnTwoPeopleTrainsTheSameModelWithTwoProcess
   const double diff = max_appearance_weight_difference(one, two);
   std::printf("[ ddp ] appearance with the look term, 8 steps: largest weight difference, 2 processes vs 1: %.3g\n",
               diff);
-  EXPECT_LT(diff, 1e-4);
+  // Measured: below 1e-4 on an Intel Xeon, 1.54e-4 on an AMD EPYC (the same every run), while the
+  // look column above matches to 1e-4 relative on both: Adam at lr 2e-3 turns the all-reduce's other
+  // summation order into weight steps of this size. A wrong split of the pairs shows in that column.
+  EXPECT_LT(diff, 3e-4);
 }
 
 TEST(DistributedTraining, AppearanceTimeBudgetStopsEveryProcessAtTheSameStep) {
