@@ -8,6 +8,9 @@
 # colours from them, for anyone, instead of recalling a person from the stickman.
 # Cost: the warp is drawn on the CPU with the batch (~1 ms per 128² crop); the network differs by
 # the shape encoder's first convolution only.
+# The shipped model (models/appearance/default.pt) is this config on the aerobics clip, 60 min from
+# scratch (README, "Shipped model"): better than cpu.yaml's on every held-out measure; trained on one
+# person, it still renders her for any appearance crop (only a multi-person model takes new looks).
 # Everything else is cpu.yaml's.
 
 stickman:
