@@ -26,6 +26,8 @@
 //   pose_error_vs_real  the same judge on the prediction vs on the real frame (judge_agreement:
 //                  FOMM's AKD as FOMM computes it, one detector on both). pose_error's floor is
 //                  the two detectors' disagreement (its "real frames" row); this one's is 0.
+//   pose_error_by_part, pose_missed_by_part  pose_error and pose_missed of each left/right pair
+//                  (shoulders, elbows, wrists, hips, knees, ankles): where a render loses the pose
 //   flicker        over consecutive held-out frames (frame index t and t − 1): mean over pairs of
 //                  mean |pred_t − pred_{t−1}| inside the union of the two truth masks, divided by
 //                  the same for the truth composites (1 = as steady as the video; > 1 flickers)
