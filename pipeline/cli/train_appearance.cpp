@@ -111,7 +111,7 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
   spdlog::info("training the appearance model ({}², channels {}/{}, {} steps of batch {}{}) on {} crops of {} video(s)",
                model.resolution(), model.options.network.base_channels, model.options.network.max_channels,
                model.options.training.steps, model.options.training.batch,
-               o.minutes > 0 ? ", at most " + std::to_string(o.minutes) + " min" : "", data.indices(false).size(),
+               o.minutes > 0 ? fmt::format(", at most {:g} min", o.minutes) : "", data.indices(false).size(),
                data.videos.size());
   s.checkpoint = o.out + ".ckpt";
   s.resume = o.resume;

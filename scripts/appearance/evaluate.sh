@@ -5,6 +5,7 @@
 #   unet      configs/appearance/unet.yaml (no appearance branch; the baseline)
 #   l1_only   configs/appearance/l1_only.yaml (the perceptual-term ablation)
 #   finetune  cpu.yaml from the generic model (--init)
+# (CONFIG replaces cpu.yaml in scratch and finetune, e.g. configs/appearance/warp.yaml.)
 # The generic model is trained on every other shared video (not the targets) with GENERIC_CONFIG
 # (default configs/appearance/cpu.yaml; hue_stretch.yaml is the augmentation tried against failed
 # identity swaps, README) for GENERIC_STEPS steps, in sittings of SITTING_MIN minutes (resumed
@@ -13,14 +14,14 @@
 # A killed run continues when the script is run again, with the rest of its budget. Finally the
 # identity swaps: the generic model with each UBC-Fashion model's appearance in the other's poses.
 #   scripts/appearance/evaluate.sh [OUT]        (OUT default: eval-appearance/)
-# Environment: RUNS (default "scratch unet l1_only finetune"), BUDGET_MIN (60), FINETUNE_MIN
+# Environment: RUNS (default "scratch unet l1_only finetune"), CONFIG, THREADS (2), BUDGET_MIN (60), FINETUNE_MIN
 # (= BUDGET_MIN), GENERIC_STEPS, SITTING_MIN, STEPS_PER_MIN (22: cpu.yaml's 2.6 s per step; a run's
 # step count is its budget times this, so that its learning-rate decay completes).
 # Everything stays in OUT; copy the *.json, *.csv and grids elsewhere to keep them (the models of
 # the NC-licensed clips are not for shipping).
 set -eu
 cd "$(dirname "$0")/../.."
-R="${REENACT:-build/pipeline/reenact} --threads 2"  # REENACT: another binary (a copy keeps a rebuild from clashing)
+R="${REENACT:-build/pipeline/reenact} --threads ${THREADS:-2}"  # REENACT: another binary (a copy keeps a rebuild from clashing)
 OUT=${1:-eval-appearance}
 V=../shared/data/videos
 # NAME:VIDEO[:HELD_OUT]: the walker leaves the picture in the last second, so a quarter is held out.
@@ -30,6 +31,7 @@ BUDGET_MIN=${BUDGET_MIN:-60}
 FINETUNE_MIN=${FINETUNE_MIN:-$BUDGET_MIN}
 GENERIC_STEPS=${GENERIC_STEPS:-6000}
 GENERIC_CONFIG=${GENERIC_CONFIG:-configs/appearance/cpu.yaml}
+CONFIG=${CONFIG:-configs/appearance/cpu.yaml}
 SITTING_MIN=${SITTING_MIN:-60}
 STEPS_PER_MIN=${STEPS_PER_MIN:-22}
 RUNS=${RUNS:-"scratch unet l1_only finetune"}
@@ -82,11 +84,11 @@ generic_done=1; [ -f "$OUT/generic.pt.ckpt" ] && [ "$partial" != 1 ] && generic_
 
 for t in $TARGETS; do
   name=${t%%:*}
-  wanted scratch && train "$name.scratch" "$OUT/$name.npz" "$BUDGET_MIN" --config configs/appearance/cpu.yaml
+  wanted scratch && train "$name.scratch" "$OUT/$name.npz" "$BUDGET_MIN" --config "$CONFIG"
   wanted unet && train "$name.unet" "$OUT/$name.npz" "$BUDGET_MIN" --config configs/appearance/unet.yaml
   wanted l1_only && train "$name.l1_only" "$OUT/$name.npz" "$BUDGET_MIN" --config configs/appearance/l1_only.yaml
   wanted finetune && [ $generic_done = 1 ] && train "$name.finetune" "$OUT/$name.npz" "$FINETUNE_MIN" \
-    --init "$OUT/generic.pt" --config configs/appearance/cpu.yaml
+    --init "$OUT/generic.pt" --config "$CONFIG"
   for m in scratch l1_only finetune; do
     # .done: the run used its budget (a run ended by it keeps its checkpoint, for a longer --resume).
     [ -f "$OUT/$name.$m.pt" ] && [ -f "$OUT/$name.$m.done" ] || continue
