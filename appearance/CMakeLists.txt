@@ -11,7 +11,6 @@ target_sources(reenact_appearance PRIVATE appearance_options.cpp stickman.cpp pa
 # Networks, perceptual and look losses, model file, training (vunet.h, perceptual_loss.h, look_loss.h,
 # appearance_model.h, trainer.h).
 target_sources(reenact_appearance PRIVATE vunet.cpp perceptual_loss.cpp look_loss.cpp appearance_model.cpp trainer.cpp detail/batch.cpp detail/elu_dropout.cpp renderer.cpp)
-target_compile_definitions(reenact_appearance PRIVATE REENACT_DEFAULT_APPEARANCE_MODEL="${CMAKE_SOURCE_DIR}/models/appearance/default.pt")
 # Held-out evaluation (evaluation.h): the metrics, the baselines, MoveNet pose consistency.
 target_sources(reenact_appearance PRIVATE evaluation.cpp evaluation_metrics.cpp)
 # Swaps (evaluation.h evaluate_swaps): the appearance of one person in the poses of another.

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 
 #include "io/atomic_file.h"
+#include "io/data_dir.h"
 #include "io/allocation_limit.h"
 #include "io/error.h"
 
@@ -133,7 +134,7 @@ void require_resolution(const AppearanceModel& model, int size, const std::strin
 
 std::string default_appearance_model_path() {
   if (const char* env = std::getenv("REENACT_APPEARANCE_MODEL"); env && *env) return env;
-  return REENACT_DEFAULT_APPEARANCE_MODEL;
+  return io::data_path("models/appearance/default.pt");
 }
 
 namespace {

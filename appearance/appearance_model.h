@@ -42,7 +42,7 @@ AppearanceModel load_appearance_model(const std::string& path);
 // Error(kModel) unless the model renders crops of `size` px (a dataset or request of another size).
 void require_resolution(const AppearanceModel& model, int size, const std::string& what, const std::string& where);
 
-// The shipped default model: $REENACT_APPEARANCE_MODEL, else models/appearance/default.pt of the source tree.
+// The shipped default model: $REENACT_APPEARANCE_MODEL, else models/appearance/default.pt of the data folder (io/data_dir.h).
 std::string default_appearance_model_path();
 
 // Writes an archive to `path` through `path.part` and a rename; Error(kOutput) naming the file.

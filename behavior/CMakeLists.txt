@@ -9,7 +9,6 @@ target_link_libraries(reenact_behavior
 # Options, networks, flow, model file, training (behavior/behavior_options.h, behavior_net.h, flow.h, behavior_model.h, trainer.h).
 target_sources(reenact_behavior PRIVATE behavior_options.cpp behavior_net.cpp flow.cpp behavior_model.cpp
   trainer.cpp flow_trainer.cpp detail/training_state.cpp)
-target_compile_definitions(reenact_behavior PRIVATE REENACT_DEFAULT_BEHAVIOR_MODEL="${CMAKE_SOURCE_DIR}/models/behavior/cmu.pt")
 # Transfer, sampling, encoding on PoseSequences (behavior/reenactment.h).
 target_sources(reenact_behavior PRIVATE reenactment.cpp)
 # The paper's evaluation, Tables 1-4 (behavior/evaluation.h; auxiliary networks in detail/eval_nets.h).

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "io/atomic_file.h"
+#include "io/data_dir.h"
 #include "io/allocation_limit.h"
 #include "io/error.h"
 #include "io/motion_dataset.h"
@@ -160,7 +161,7 @@ BehaviorModel read_behavior_model(torch::serialize::InputArchive& a, const std::
 
 std::string default_model_path() {
   if (const char* env = std::getenv("REENACT_BEHAVIOR_MODEL"); env && *env) return env;
-  return REENACT_DEFAULT_BEHAVIOR_MODEL;
+  return io::data_path("models/behavior/cmu.pt");
 }
 
 void save_archive_atomically(torch::serialize::OutputArchive& archive, const std::string& path) {

@@ -53,7 +53,7 @@ void save_behavior_model(const BehaviorModel& model, const std::string& path);  
 // Error(kModel) naming the file: missing, not a reenact behavior model, wrong version, missing key.
 BehaviorModel load_behavior_model(const std::string& path);
 
-// The shipped default model: $REENACT_BEHAVIOR_MODEL, else models/behavior/cmu.pt of the source tree.
+// The shipped default model: $REENACT_BEHAVIOR_MODEL, else models/behavior/cmu.pt of the data folder (io/data_dir.h).
 std::string default_model_path();
 
 // Writes an archive to `path` through `path.part` and a rename; Error(kOutput) naming the file.

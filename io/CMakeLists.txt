@@ -3,6 +3,8 @@
 add_library(reenact_io
   error.cpp
   atomic_file.cpp
+  data_dir.cpp
+  file_lock.cpp
   video_info.cpp
   video_reader.cpp
   video_writer.cpp

@@ -10,11 +10,12 @@
 #include <stdexcept>
 
 #include "io/error.h"
+#include "io/file_lock.h"
 
 namespace reenact::io {
 
 void write_atomically(const std::string& path, const std::function<void(const std::string& part)>& write) {
-  const std::string part = path + ".part";
+  const std::string part = unique_part_path(path);  // unique to this writer: others may write `path` too
   try {
     write(part);
     std::filesystem::rename(part, path);

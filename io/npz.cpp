@@ -1,6 +1,7 @@
 #include "io/npz.h"
 
 #include "io/atomic_file.h"
+#include "io/file_lock.h"
 
 #include <zip.h>
 
@@ -313,9 +314,8 @@ NpzArchive NpzArchive::read(const std::string& path) {
 }
 
 void NpzArchive::write(const std::string& path) const {
-  const std::string part = path + ".part";
+  const std::string part = unique_part_path(path);  // several processes may write the same cache entry
   std::error_code ec;
-  fs::remove(part, ec);
   if (arrays_.empty()) {  // libzip writes no file for an empty archive: write the bare end record
     static const char kEmptyZip[22] = {'P', 'K', 5, 6};
     std::ofstream out(part, std::ios::binary);

@@ -15,6 +15,7 @@ extern "C" {
 #include <iostream>
 #include <opencv2/core/version.hpp>
 
+#include "io/data_dir.h"
 #include "io/error.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/process_settings.h"
@@ -41,7 +42,8 @@ std::string version_text() {
   return "reenact 0.1.0\n"
          "  FFmpeg: libavformat " AV_STRINGIFY(LIBAVFORMAT_VERSION) ", libavcodec " AV_STRINGIFY(LIBAVCODEC_VERSION) "\n"
          "  OpenCV: " CV_VERSION "\n"
-         "  BLAS:   " + std::string(reenact::pipeline::loaded_blas()) + "\n";
+         "  BLAS:   " + std::string(reenact::pipeline::loaded_blas()) + "\n" +
+         "  data:   " + reenact::io::data_dir() + "\n";
 }
 
 }  // namespace
@@ -52,7 +54,8 @@ int main(int argc, char** argv) {
   std::signal(SIGXFSZ, SIG_IGN);
   reenact::pipeline::GlobalOptions global;
   reenact::pipeline::Run run;
-  CLI::App app{"reenact: re-enact the behavior of a person in one video with the person of another video."};
+  // Named, so that help texts say "reenact" whatever path it was started by (docs/cli.md is generated from them).
+  CLI::App app{"reenact: re-enact the behavior of a person in one video with the person of another video.", "reenact"};
   app.require_subcommand(1);
   app.add_option("--log-level", global.log_level, "Log level: trace, debug, info, warn, error, off")
       ->capture_default_str()

@@ -23,4 +23,3 @@ target_sources(reenact_pose PRIVATE anchors.cpp detection.cpp roi.cpp landmarks.
 target_sources(reenact_pose PRIVATE lifting.cpp pose_models.cpp tracker.cpp pose_smoother.cpp sides.cpp pose_track.cpp pose_config.cpp)
 # Person matte from the RVM model (pose/matting.h).
 target_sources(reenact_pose PRIVATE matting.cpp)
-target_compile_definitions(reenact_pose PRIVATE REENACT_DEFAULT_MODELS_DIR="${CMAKE_SOURCE_DIR}/models/human-models/models")

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 
+#include "io/data_dir.h"
 #include "io/error.h"
 
 namespace reenact::pose {
@@ -28,7 +29,7 @@ const char* to_string(LandmarkModelKind kind) {
 
 std::string default_models_dir() {
   if (const char* env = std::getenv("REENACT_MODELS_DIR"); env && *env) return env;
-  return REENACT_DEFAULT_MODELS_DIR;
+  return io::data_path("models/human-models/models");
 }
 
 GraphModel load_pose_model(const std::string& models_dir, const std::string& stem) {

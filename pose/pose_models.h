@@ -19,7 +19,8 @@ enum class LandmarkModelKind { kLite, kFull, kHeavy };
 LandmarkModelKind parse_landmark_model(const std::string& name);
 const char* to_string(LandmarkModelKind kind);
 
-// $REENACT_MODELS_DIR, else the models/human-models/models folder scripts/setup.sh fills.
+// $REENACT_MODELS_DIR, else models/human-models/models of the data folder (io/data_dir.h), which
+// scripts/setup.sh fills in the source tree and an install copies.
 std::string default_models_dir();
 
 struct PoseModels {

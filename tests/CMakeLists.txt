@@ -18,3 +18,15 @@ add_subdirectory(pipeline)
 # 4-task array over `reenact batch`, outputs checked against an unsharded run (~1.5 min).
 add_test(NAME slurm_local_cluster COMMAND ${CMAKE_SOURCE_DIR}/scripts/slurm/test_local_cluster.sh ${CMAKE_BINARY_DIR})
 set_tests_properties(slurm_local_cluster PROPERTIES LABELS slurm TIMEOUT 900 RUN_SERIAL TRUE)
+
+# The installed tree works away from the source tree (tests/install/test_install.sh, ~1 min).
+add_test(NAME install_demo_transfer COMMAND ${CMAKE_SOURCE_DIR}/tests/install/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(install_demo_transfer PROPERTIES LABELS install TIMEOUT 600)
+# Every file of tests/data/manifest.tsv is in the test data with its sha256 (the data in use:
+# $REENACT_TEST_DATA, else ../shared/data).
+add_test(NAME test_data_manifest COMMAND sh -c "exec '${CMAKE_SOURCE_DIR}/scripts/fetch-test-data.sh' --verify \"\${REENACT_TEST_DATA:-${REENACT_DEFAULT_TEST_DATA}}\"")
+set_tests_properties(test_data_manifest PROPERTIES LABELS docs)
+# docs/cli.md is what `reenact … --help` prints; docs/results/appearance-tables.md is what
+# scripts/appearance/eval_table.py makes of the committed JSON (REENACT_UPDATE_DOCS=1 rewrites both).
+add_test(NAME docs_generated_current COMMAND ${CMAKE_SOURCE_DIR}/scripts/docs/generate.sh --check $<TARGET_FILE:reenact>)
+set_tests_properties(docs_generated_current PROPERTIES LABELS docs)

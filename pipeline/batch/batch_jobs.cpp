@@ -97,6 +97,29 @@ std::vector<std::vector<std::string>> parse_csv(const std::string& text) {
   return rows;
 }
 
+namespace {
+
+// What decides the appearance model a transfer/sample job fits: its target and the fit's options;
+// "" when it fits none (a model given) or shares none (--no-cache).
+std::string fit_key(const BatchJob& job) {
+  const std::string& target = job.args.at(job.command == "transfer" ? 2 : 1);
+  std::string minutes, base;
+  for (size_t k = 0; k < job.args.size(); ++k) {
+    const std::string& a = job.args[k];
+    const std::string next = k + 1 < job.args.size() ? job.args[k + 1] : "";
+    auto value = [&](const std::string& name, std::string& into) {
+      if (a == name) into = next;
+      else if (a.rfind(name + "=", 0) == 0) into = a.substr(name.size() + 1);
+    };
+    if (a == "--no-cache" || a == "--appearance-model" || a.rfind("--appearance-model=", 0) == 0) return "";
+    value("--fit-appearance", minutes);
+    value("--base-appearance-model", base);
+  }
+  return target + "|" + minutes + "|" + base;
+}
+
+}  // namespace
+
 std::vector<BatchJob> read_batch_csv(const std::string& csv_path, const std::string& out_dir) {
   std::ifstream in(csv_path, std::ios::binary);
   if (!in) throw Error(ErrorCode::kInput, "cannot open the job list '" + csv_path + "': no such file or not readable");
@@ -212,6 +235,7 @@ std::vector<BatchJob> read_batch_csv(const std::string& csv_path, const std::str
       if (job.error.empty()) job.error = e.what();
     }
     job.args.insert(job.args.end(), {"-o", job.output});
+    if (job.error.empty() && (job.command == "transfer" || job.command == "sample")) job.fit_key = fit_key(job);
     jobs.push_back(job);
   }
   return jobs;

@@ -33,6 +33,9 @@ struct BatchJob {
   std::string output;               // absolute output path
   std::vector<std::string> inputs;  // files whose content the settings hash covers
   std::string error;                // non-empty: the row cannot run (the job fails with this message)
+  // Jobs with the same non-empty key fit the same appearance model (a transfer or sample onto one
+  // target without --appearance-model): the batch lets one of them fit it before the others start.
+  std::string fit_key;
 };
 
 // Error(kInput) for an unreadable file, a missing header, unknown or repeated columns, or a

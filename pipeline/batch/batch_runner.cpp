@@ -15,11 +15,14 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 
 #include "io/atomic_file.h"
 #include "io/error.h"
+#include "io/file_lock.h"
 #include "pipeline/interrupt.h"
 
 namespace reenact::pipeline {
@@ -78,6 +81,19 @@ std::string failure_message(const std::string& log, int exit_code) {
   return "exit code " + std::to_string(exit_code);
 }
 
+// How a finished transfer/sample job got its appearance model, from the summary it wrote
+// (REENACT_RUN_REPORT): "fitted", "cached" or "waited"; "" when it fitted none or wrote nothing.
+std::string appearance_fit_of(const std::string& report) {
+  std::ifstream in(report);
+  if (!in) return "";
+  try {
+    const nlohmann::json j = nlohmann::json::parse(in);
+    return j.at("appearance").value("fit", "");
+  } catch (const std::exception&) {
+    return "";
+  }
+}
+
 struct Running {
   const BatchJob* job;
   std::string hash;
@@ -86,7 +102,7 @@ struct Running {
 
 // Starts `argv` with stdout and stderr into `log`; the child dies with the batch (PR_SET_PDEATHSIG),
 // so a `kill -9` of the batch leaves no job running on (the rerun redoes the unfinished ones).
-pid_t spawn(const std::vector<std::string>& argv, const std::string& log, bool passive_wait) {
+pid_t spawn(const std::vector<std::string>& argv, const std::string& log, const std::string& report, bool passive_wait) {
   std::vector<char*> c_argv;
   for (const std::string& a : argv) c_argv.push_back(const_cast<char*>(a.c_str()));
   c_argv.push_back(nullptr);
@@ -117,6 +133,7 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& log, bool p
     if (null >= 0) dup2(null, STDIN_FILENO);
     // Several jobs share the cores: spinning OpenMP threads would stall each other.
     if (passive_wait) setenv("OMP_WAIT_POLICY", "passive", 0);
+    setenv("REENACT_RUN_REPORT", report.c_str(), 1);  // transfer and sample write their summary there
     execv(c_argv[0], c_argv.data());
     _exit(127);
   }
@@ -175,26 +192,49 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const BatchRunOptions&
   BatchSummary summary;
   summary.selected = static_cast<int>(jobs.size());
   int finished = 0;
-  auto record = [&](const BatchJob& job, const std::string& state, int code, const std::string& message, double seconds) {
-    append_status(status, {{"job", job.id}, {"row", job.row}, {"shard", options.shard.text()}, {"state", state},
+  auto record = [&](const BatchJob& job, const std::string& state, int code, const std::string& message, double seconds,
+                    const std::string& fit = "") {
+    nlohmann::json line = {{"job", job.id}, {"row", job.row}, {"shard", options.shard.text()}, {"state", state},
                            {"exit_code", code}, {"message", message}, {"seconds", seconds}, {"output", job.output},
-                           {"log", (logs / (job.id + ".log")).string()}});
+                           {"log", (logs / (job.id + ".log")).string()}};
+    if (!fit.empty()) line["appearance_fit"] = fit;  // fitted | cached | waited (another job fitted it meanwhile)
+    append_status(status, line);
     ++finished;
     if (on_progress) on_progress(finished, summary.selected);
   };
 
   std::map<pid_t, Running> running;
-  size_t next = 0;
+  std::vector<size_t> pending(jobs.size());
+  for (size_t k = 0; k < jobs.size(); ++k) pending[k] = k;
+  // Appearance fits in flight: a job that would fit the same person as a running one waits for it,
+  // while jobs of other people start; when only such jobs are left they start anyway (each tracks
+  // its source, then waits on the fit's lock and reuses the model).
+  std::map<std::string, int> fitting;  // fit key -> running jobs of it, until one of them has finished
+  std::set<std::string> fitted;
+  auto next_job = [&]() -> std::optional<size_t> {
+    if (pending.empty()) return std::nullopt;
+    for (size_t p = 0; p < pending.size(); ++p) {
+      const BatchJob& j = jobs[pending[p]];
+      if (j.fit_key.empty() || fitted.count(j.fit_key) || !fitting.count(j.fit_key)) {
+        const size_t k = pending[p];
+        pending.erase(pending.begin() + static_cast<std::ptrdiff_t>(p));
+        return k;
+      }
+    }
+    const size_t k = pending.front();
+    pending.erase(pending.begin());
+    return k;
+  };
   bool stopping = false;
-  while (next < jobs.size() || !running.empty()) {
+  while (!pending.empty() || !running.empty()) {
     if (interrupted() && !stopping) {
       stopping = true;
       summary.interrupted = true;
       for (const auto& [pid, r] : running) kill(pid, SIGTERM);  // a job writes nothing half-done on SIGTERM
     }
     // Start jobs while there is room.
-    while (!stopping && next < jobs.size() && static_cast<int>(running.size()) < parallel) {
-      const BatchJob& job = jobs[next++];
+    while (!stopping && !pending.empty() && static_cast<int>(running.size()) < parallel) {
+      const BatchJob& job = jobs[*next_job()];
       const std::string log = (logs / (job.id + ".log")).string();
       if (!job.error.empty()) {
         std::ofstream(log) << "reenact: error: row " << job.row << ": " << job.error << "\n";
@@ -211,7 +251,8 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const BatchRunOptions&
         continue;
       }
       fs::remove(mark, ec);
-      fs::remove_all(job.output + ".part", ec);  // left by a batch killed mid-job
+      fs::remove_all(job.output + ".part", ec);  // left by a batch killed mid-job (the video writer's)
+      io::remove_stale_parts(job.output, 0);      // and those of the atomic writers (npz outputs)
       fs::create_directories(fs::path(job.output).parent_path(), ec);
       std::vector<std::string> argv = {exe, "--threads", std::to_string(threads), "--log-level", options.log_level};
       argv.insert(argv.end(), job.args.begin(), job.args.end());
@@ -220,7 +261,10 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const BatchRunOptions&
         for (const auto& a : argv) s += a + " ";
         return s;
       }());
-      running[spawn(argv, log, parallel > 1)] = {&job, hash, Clock::now()};
+      const std::string report = (marks / (job.id + ".report.json")).string();
+      fs::remove(report, ec);
+      running[spawn(argv, log, report, parallel > 1)] = {&job, hash, Clock::now()};
+      if (!job.fit_key.empty() && !fitted.count(job.fit_key)) ++fitting[job.fit_key];
     }
     if (running.empty()) break;
     int wstatus = 0;
@@ -233,13 +277,17 @@ BatchSummary run_batch(const std::vector<BatchJob>& jobs, const BatchRunOptions&
     if (it == running.end()) continue;
     const Running r = it->second;
     running.erase(it);
+    if (!r.job->fit_key.empty() && fitting.count(r.job->fit_key)) {  // its fit is done (or failed: the next one fits)
+      fitting.erase(r.job->fit_key);
+      if (WIFEXITED(wstatus) && WEXITSTATUS(wstatus) == 0) fitted.insert(r.job->fit_key);
+    }
     const double seconds = std::chrono::duration<double>(Clock::now() - r.start).count();
     const int code = WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : 128 + WTERMSIG(wstatus);
     const std::string log = (logs / (r.job->id + ".log")).string();
     if (code == 0 && fs::exists(r.job->output)) {
       io::write_atomically((marks / (r.job->id + ".done")).string(),
                            [&](const std::string& part) { std::ofstream(part) << r.hash; });
-      record(*r.job, "done", 0, "", seconds);
+      record(*r.job, "done", 0, "", seconds, appearance_fit_of((marks / (r.job->id + ".report.json")).string()));
       ++summary.done;
     } else if (code == static_cast<int>(ErrorCode::kInterrupted) || code == static_cast<int>(ErrorCode::kTerminated) ||
                (stopping && code > 128)) {

@@ -133,7 +133,7 @@ void add_behavior(CLI::App& app, const GlobalOptions& global, Run& run) {
   CLI::App* b = app.add_subcommand("behavior", "Transfer, sample and encode behavior on pose sequences (.npz)");
   b->require_subcommand(1);
   auto model_option = [o](CLI::App* c) {
-    c->add_option("--model", o->model, "Behavior model file (default: the shipped CMU model)")->capture_default_str();
+    c->add_option("--model", o->model, "Behavior model file (default: the shipped models/behavior/cmu.pt, or $REENACT_BEHAVIOR_MODEL)");
   };
   CLI::App* t = b->add_subcommand("transfer", "Perform the behavior of a source sequence from a target's posture");
   model_option(t);

@@ -15,6 +15,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -177,11 +178,18 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
       last = step;
       bar->update(step);
     };
+    double said_at = 0;
+    cb.waiting = [&](const std::string& holder, double seconds) {  // another process fits this person
+      if (seconds - said_at < 30) return;
+      said_at = seconds;
+      spdlog::info("still waiting for the appearance fit of '{}' ({:.0f} s): {}", target.video, seconds, holder);
+    };
     FittedAppearance f = fit_appearance(r, cb);
     if (bar) bar->finish();
     info = {{"model", f.path.empty() ? r.base_model + " (fine-tuned, not cached)" : f.path}, {"fitted", true},
-            {"base_model", r.base_model}, {"from_cache", f.from_cache}, {"steps", f.steps},
+            {"base_model", r.base_model}, {"from_cache", f.from_cache}, {"fit", f.how}, {"steps", f.steps},
             {"fit_minutes", o.fit_minutes}};
+    if (f.how == "waited") info["waited_s"] = f.waited_seconds, info["fitted_by"] = f.waited_for;
     if (f.held_out_l1 >= 0) info["held_out_l1"] = f.held_out_l1;
     model = std::make_shared<appearance::AppearanceModel>(std::move(f.model));
   }
@@ -450,11 +458,11 @@ void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary
     debug->finish(run);
     spdlog::info("debug frames and viewer: '{}'", (fs::path(o.debug) / "index.html").string());
   }
-  if (o.json) {
-    json out = summary;
-    for (json& w : out["windows"]) w.erase("result_mu"), w.erase("source_mu");  // the codes are in run.json
-    std::cout << out.dump(2) << "\n";
-  }
+  json out = summary;
+  for (json& w : out["windows"]) w.erase("result_mu"), w.erase("source_mu");  // the codes are in run.json
+  if (o.json) std::cout << out.dump(2) << "\n";
+  // `reenact batch` reads each job's summary from here (which job fitted a person, which reused it).
+  if (const char* report = std::getenv("REENACT_RUN_REPORT"); report && *report) write_text_file(out.dump(2) + "\n", report);
   spdlog::info("wrote '{}': {} frames at {:.2f} fps, {}x{} ({:.1f} s of work, {:.1f}x the video's duration)", o.out,
                summary["frames"].get<int64_t>(), summary["fps"].get<double>(), summary["width"].get<int>(),
                summary["height"].get<int>(), total, summary["realtime_factor"].get<double>());
@@ -589,7 +597,7 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("-o,--out", o.out, "Output video (.mp4, .mov, .mkv), written atomically")->required();
   c->add_option("--at", o.at, "Start posture: a target frame (120) or time (4.5s); default: the first frame with all "
                               "17 joints visible (else the most visible whole body)");
-  c->add_option("--behavior-model", o.behavior_model, "Behavior model (default: the shipped one)")->capture_default_str();
+  c->add_option("--behavior-model", o.behavior_model, "Behavior model (default: the shipped models/behavior/cmu.pt, or $REENACT_BEHAVIOR_MODEL)");
   c->add_option("--appearance-model", o.appearance_model, "Appearance model of the target person (.pt); default: the "
                                                           "shipped model fine-tuned on the target (--fit-appearance)");
   c->add_option("--fit-appearance", o.fit_minutes, "Minutes of fine-tuning the shipped appearance model on the target "

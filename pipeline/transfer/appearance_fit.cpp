@@ -5,10 +5,12 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 
 #include "appearance/person_dataset.h"
 #include "appearance/trainer.h"
 #include "io/error.h"
+#include "io/file_lock.h"
 #include "pipeline/interrupt.h"
 #include "pipeline/transfer/tracked_video.h"
 #include "pose/pose_models.h"
@@ -24,19 +26,43 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   appearance::AppearanceModel model = appearance::load_appearance_model(r.base_model);
   std::string key_text = file_hash(r.video) + "|" + file_hash(r.base_model) + "|fit-1|" + std::to_string(r.minutes);
   const std::string key = text_hash(key_text);
+  // The finished model of this key, if one is in the cache.
+  auto from_cache = [&](const char* how) {
+    if (!fs::exists(out.path) || fs::exists(out.path + ".ckpt")) return false;
+    try {
+      out.model = appearance::load_appearance_model(out.path);
+      out.from_cache = true;
+      out.how = how;
+      out.steps = out.model.steps_trained;
+      spdlog::info("appearance model of '{}' from the cache ({}{})", r.video, out.path,
+                   out.how == std::string("waited") ? ", fitted by " + out.waited_for : "");
+      return true;
+    } catch (const Error& e) {
+      spdlog::warn("cached appearance model '{}' is unusable ({}); fitting again", out.path, e.what());
+      return false;
+    }
+  };
+  std::unique_ptr<io::FileLock> lock;  // held until the model is in the cache
   if (r.use_cache) {
     out.path = (cache_dir("appearance") / (key + ".pt")).string();
-    if (fs::exists(out.path) && !fs::exists(out.path + ".ckpt")) {
-      try {
-        out.model = appearance::load_appearance_model(out.path);
-        out.from_cache = true;
-        out.steps = out.model.steps_trained;
-        spdlog::info("appearance model of '{}' from the cache ({})", r.video, out.path);
-        return out;
-      } catch (const Error& e) {
-        spdlog::warn("cached appearance model '{}' is unusable ({}); fitting again", out.path, e.what());
-      }
+    if (from_cache("cached")) return out;
+    bool said = false;
+    lock = std::make_unique<io::FileLock>(
+        out.path + ".lock", "fit of '" + r.video + "'", [&](const std::string& holder, double seconds) {
+          throw_if_interrupted();
+          if (!said) spdlog::info("waiting for the appearance fit of '{}' by another process ({})", r.video, holder);
+          said = true;
+          if (cb.waiting) cb.waiting(holder, seconds);
+        });
+    out.waited_seconds = lock->waited_seconds();
+    out.waited_for = lock->holder_seen();
+    if (from_cache(lock->waited() ? "waited" : "cached")) {  // it may have been finished while we locked
+      if (lock->waited()) spdlog::info("waited {:.1f} s for it", out.waited_seconds);
+      return out;
     }
+    // Whoever held the lock before us is gone: what it left half-written is not to be read.
+    if (const int stale = io::remove_stale_parts(out.path, 0); stale > 0)
+      spdlog::info("removed {} part file(s) a killed fit left in the cache", stale);
   }
   appearance::DatasetOptions d;
   d.crop_size = model.resolution();
@@ -88,6 +114,10 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
     appearance::save_appearance_model(out.model, out.path);
     std::error_code ec;
     fs::remove(s.checkpoint, ec);
+    // Render with the model as every later process loads it: the trained one in memory may keep
+    // channels-last weights, whose convolutions round differently, so this run's video would differ
+    // from theirs.
+    out.model = appearance::load_appearance_model(out.path);
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

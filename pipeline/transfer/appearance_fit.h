@@ -6,7 +6,10 @@
 // 0.3 s gap, to report the fit), then the base model's training schedule shortened so that its
 // learning-rate decay ends with the budget (steps = budget / seconds_per_step), stopped by the
 // budget in any case. Cache: <cache>/appearance/<key>.pt, a checkpoint <key>.pt.ckpt while it runs
-// (an interrupted fit resumes from it).
+// (an interrupted fit resumes from it). One fit per key across processes: the fit holds
+// <key>.pt.lock (io/file_lock.h); a second process wanting the same model waits for it, then loads
+// what the first one wrote (`how` = "waited"); a holder killed mid-fit frees the lock, and the next
+// process resumes from the checkpoint. Part files of a killed writer are removed, never read.
 //
 //   FittedAppearance f = fit_appearance({"target.mp4", default_appearance_model_path(), "", 10}, cb);
 #pragma once
@@ -31,6 +34,9 @@ struct FittedAppearance {
   appearance::AppearanceModel model;
   std::string path;                // the cache file ("" without the cache)
   bool from_cache = false;
+  std::string how = "fitted";      // "fitted" here, "cached" (found done), "waited" (fitted by another process meanwhile)
+  double waited_seconds = 0;       // for another process's fit of the same key
+  std::string waited_for;          // that process, as its lock file names it
   int64_t steps = 0;
   double held_out_l1 = -1;         // the fitted model's on the video's last 10 % (-1: not measured)
   double seconds = 0;
@@ -39,6 +45,8 @@ struct FittedAppearance {
 struct FitCallbacks {
   std::function<void(int64_t done, int64_t total)> dataset;  // frames tracked
   std::function<void(int64_t step, int64_t total)> train;
+  // About every 0.2 s while another process fits the same model: who, and for how long we waited.
+  std::function<void(const std::string& holder, double seconds)> waiting;
 };
 
 // Error(kNoPerson) / Error(kInput) as build_person_dataset (too few frames with a whole person).

@@ -6,11 +6,13 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <optional>
 
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/error.h"
+#include "io/file_lock.h"
 #include "io/npz.h"
 #include "io/video_reader.h"
 #include "pipeline/clean_plate.h"
@@ -172,6 +174,16 @@ fs::path cache_dir(const std::string& sub) {
   fs::create_directories(dir, ec);
   if (ec) throw Error(ErrorCode::kOutput, "cannot create the cache folder '" + dir.string() + "': " + ec.message() +
                                               " (set XDG_CACHE_HOME, or use --no-cache)");
+  // Part files of writers killed long ago (an entry's own are removed under its lock when it is next
+  // used): a day is far beyond any write, so no live writer's part is touched.
+  for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() > 5 && name.compare(name.size() - 5, 5, ".part") == 0) {
+      std::error_code e2;
+      const auto age = fs::file_time_type::clock::now() - fs::last_write_time(it->path(), e2);
+      if (!e2 && age > std::chrono::hours(24)) fs::remove(it->path(), e2);
+    }
+  }
   return dir;
 }
 
@@ -234,9 +246,20 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   const std::string key = text_hash(file_hash(video) + "|" + kCacheFormat + "|" + r.landmark_model + "|" + config_text +
                                     "|plate=" + (r.clean_plate ? std::to_string(r.plate_samples) : "no"));
   fs::path npz_path, plate_path, camera_path;
+  std::unique_ptr<io::FileLock> lock;  // held until the entry is written
   if (r.use_cache) {
     const fs::path dir = cache_dir("tracks");
     npz_path = dir / (key + ".npz"), plate_path = dir / (key + ".plate.png"), camera_path = dir / (key + ".camera.npz");
+    bool said = false;
+    lock = std::make_unique<io::FileLock>((dir / (key + ".lock")).string(), "tracking of '" + video + "'",
+                                          [&](const std::string& holder, double) {
+                                            throw_if_interrupted();
+                                            if (!said)
+                                              spdlog::info("{} '{}': waiting for its tracking by another process ({})",
+                                                           r.what, video, holder);
+                                            said = true;
+                                          });
+    for (const fs::path& p : {npz_path, plate_path, camera_path}) io::remove_stale_parts(p.string(), 0);
     if (fs::exists(npz_path) && (!r.clean_plate || (fs::exists(plate_path) && fs::exists(camera_path)))) {
       try {
         const io::NpzArchive cached = io::NpzArchive::read(npz_path.string());

@@ -8,7 +8,9 @@
 // Cache: $XDG_CACHE_HOME/reenact/tracks/ (else ~/.cache/reenact/tracks/), one `<key>.npz` (the
 // pose track file of `reenact pose`), `<key>.plate.png` and `<key>.camera.npz` per video; key = FNV-1a 64 of the
 // video's bytes and of the settings (landmark model, pose config, plate settings, format version).
-// Entries are written atomically; a corrupt entry is recomputed (warned), never trusted.
+// Entries are written atomically; a corrupt entry is recomputed (warned), never trusted. One
+// tracking per key across processes: the tracker holds `<key>.lock` (io/file_lock.h) until the
+// entry is written; another process wanting it waits, then reads it.
 //
 //   TrackingRequest r; r.clean_plate = true;
 //   TrackedVideo target = track_video("target.mp4", r, progress);

@@ -322,7 +322,7 @@ TEST(AppearanceModelFile, SaveLoadGivesTheSameOutput) {
   const torch::Tensor before = m.net->decode(stick, m.net->encode(img, stick).sample(false));
   test::TempDir tmp;
   save_appearance_model(m, tmp.file("m.pt"));
-  EXPECT_FALSE(std::filesystem::exists(tmp.file("m.pt.part")));
+  EXPECT_TRUE(test::part_files(tmp.path()).empty());
   AppearanceModel back = load_appearance_model(tmp.file("m.pt"));
   EXPECT_EQ(back.trained_on, m.trained_on);
   EXPECT_EQ(back.steps_trained, 7);

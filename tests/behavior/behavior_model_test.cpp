@@ -161,7 +161,7 @@ TEST(BehaviorModelFile, SaveLoadGivesTheSameOutputs) {
   m.eval();
   test::TempDir tmp;
   save_behavior_model(m, tmp.file("m.pt"));
-  EXPECT_FALSE(std::filesystem::exists(tmp.file("m.pt.part")));
+  EXPECT_TRUE(test::part_files(tmp.path()).empty());
   BehaviorModel l = load_behavior_model(tmp.file("m.pt"));
   EXPECT_EQ(to_yaml(l.options), to_yaml(m.options));
   EXPECT_EQ(l.mean, m.mean);

@@ -214,7 +214,7 @@ TEST(BvhWriter, BadInputFailsAndWritesNothing) {
   bad.unit = "inch";
   EXPECT_THROW(write_bvh(to_h36m(rig), out, bad), Error);
   EXPECT_FALSE(fs::exists(out));
-  EXPECT_FALSE(fs::exists(out + ".part"));
+  EXPECT_TRUE(test::part_files(fs::path(out).parent_path()).empty());
   EXPECT_THROW(write_bvh(to_h36m(rig), dir.file("no/such/dir/x.bvh")), Error);
 }
 

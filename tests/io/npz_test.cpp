@@ -38,7 +38,7 @@ TEST(Npz, NumpyReadsWhatWeWrite) {
                                  "print(d['i'].tolist(), d['b'].tolist(), d['s'].tolist())");
   EXPECT_EQ(out, "float32 (2, 3) [[1.5, -2.0, 3.25], [4.0, 5.0, 6.0]]\n29.97\n[7, -8] [True, False, True] "
                  "['pelvis', 'r_hip', 'köpf']\n");
-  EXPECT_FALSE(std::filesystem::exists(tmp.file("a.npz.part")));
+  EXPECT_TRUE(test::part_files(tmp.path()).empty());
 }
 
 TEST(Npz, WeReadWhatNumpyWrites) {

@@ -212,7 +212,7 @@ TEST(AppearanceCli, BadInputsGiveExitCodesAndLeaveNothing) {
   EXPECT_EQ(strict.exit_code, 3) << strict.err;
   EXPECT_NE(strict.err.find("--strict"), std::string::npos) << strict.err;
   EXPECT_FALSE(fs::exists(tmp.file("x.npz")));
-  EXPECT_FALSE(fs::exists(tmp.file("x.npz.part")));
+  EXPECT_TRUE(test::part_files(tmp.path()).empty());
   std::ofstream(tmp.file("junk.pt")) << "not a model";
   const auto junk = run("appearance render --model " + shell_quote(tmp.file("junk.pt")) + " --poses " +
                         shell_quote(tmp.file("junk.pt")) + " --appearance " +

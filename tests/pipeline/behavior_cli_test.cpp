@@ -74,7 +74,7 @@ TEST_F(BehaviorCli, TrainingStopsResumesAndWritesLogPlotAndModel) {
   EXPECT_EQ(lines(tmp_->file("tiny.csv")), 3u);  // header + 2 epochs, the first from before the resume
   EXPECT_GT(fs::file_size(tmp_->file("tiny.png")), 1000u);
   EXPECT_EQ(lines(tmp_->file("tiny.flow.csv")), 4u);
-  EXPECT_FALSE(fs::exists(model_ + ".part"));
+  EXPECT_TRUE(test::part_files(fs::path(model_).parent_path()).empty());
 }
 
 TEST_F(BehaviorCli, TransferSampleAndEncodeWritePoseFiles) {

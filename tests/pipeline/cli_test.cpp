@@ -99,6 +99,28 @@ TEST(Cli, VersionReportsTheBlasInUse) {
   EXPECT_NE(r.out.find("OpenBLAS"), std::string::npos) << "scripts/setup.sh selects OpenBLAS-OpenMP: " << r.out;
 }
 
+// The data folder is found from the binary (build/share/reenact beside build/pipeline/reenact,
+// io/data_dir.h), never compiled in; REENACT_DATA_DIR overrides it, and a folder without the
+// models makes the error of a command that needs one name the file there.
+TEST(Cli, DataFolderIsFoundFromTheBinaryOrTheEnvironment) {
+  const fs::path beside = fs::path(REENACT_BINARY).parent_path().parent_path() / "share" / "reenact";
+  const auto r = run_command("env -u REENACT_DATA_DIR " + shell_quote(REENACT_BINARY) + " --version");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("  data:   " + beside.string() + "\n"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(beside / "models" / "behavior" / "cmu.pt"));
+
+  TempDir tmp;
+  const auto moved = run_command("REENACT_DATA_DIR=" + shell_quote(tmp.path().string()) + " " +
+                                 shell_quote(REENACT_BINARY) + " --version");
+  EXPECT_NE(moved.out.find("  data:   " + tmp.path().string() + "\n"), std::string::npos) << moved.out;
+  const auto missing = run_command("env -u REENACT_BEHAVIOR_MODEL REENACT_DATA_DIR=" + shell_quote(tmp.path().string()) +
+                                   " " + shell_quote(REENACT_BINARY) + " behavior sample --target " +
+                                   shell_quote(test::data_file("cmu_mocap/bvh_cgspeed/01_01.bvh")) + " -n 1 -o " +
+                                   shell_quote(tmp.file("s.npz")));
+  EXPECT_EQ(missing.exit_code, 5) << missing.err;
+  EXPECT_NE(missing.err.find((tmp.path() / "models/behavior/cmu.pt").string()), std::string::npos) << missing.err;
+}
+
 TEST(Cli, FramesDumpsTheRequestedFramesAsPng) {
   TempDir tmp;
   const std::string video = test::vtest_avi();

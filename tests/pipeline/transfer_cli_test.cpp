@@ -22,6 +22,7 @@
 #include "appearance/person_crop.h"
 #include "io/npz.h"
 #include "io/video_reader.h"
+#include "tests/pipeline/transfer_clips.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -31,23 +32,9 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using test::shell_quote;
 
-std::string binary() { return shell_quote(REENACT_BINARY); }
 std::string shipped_model() { return (fs::path(REENACT_SOURCE_DIR) / "models/appearance/default.pt").string(); }
 
-// The clips, made once per test from ../shared/data.
-struct Clips {
-  test::TempDir dir;
-  std::string source = dir.file("dumbbell.mp4"), target = dir.file("aerobics.mp4"), cache = dir.file("cache");
-  Clips() {
-    test::ffmpeg("-i " + shell_quote(test::data_file("videos/sports2d_demo5_dumbbell_lateral_raise.mp4")) +
-                 " -t 2.6 -vf scale=-2:240 -c:v libx264 -crf 18 " + shell_quote(source));
-    test::ffmpeg("-ss 1 -i " + shell_quote(test::data_file("videos/romp_sample_video2_aerobics.mp4")) +
-                 " -t 2 -vf scale=-2:240 -c:v libx264 -crf 18 " + shell_quote(target));
-  }
-  test::CommandResult run(const std::string& args) const {
-    return test::run_command("XDG_CACHE_HOME=" + shell_quote(cache) + " " + binary() + " -q --threads 1 " + args);
-  }
-};
+using test::Clips;
 
 json parse(const test::CommandResult& r) {
   EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -271,16 +258,10 @@ TEST(TransferCli, SampleRendersAGridOfNewBehaviours) {
 // renders at once.
 TEST(TransferCli, FittedAppearanceModelIsCachedByTheTargetsContent) {
   Clips c;
-  std::ofstream(c.dir.file("tiny.yaml")) << "network: {resolution: 32, base_channels: 8, max_channels: 16, "
-                                            "blocks_per_scale: 1}\nobjective: {perceptual: none}\n"
-                                            "training: {steps: 2, batch: 4}\n";
-  const auto d = c.run("appearance dataset " + shell_quote(c.target) + " --size 32 -o " + shell_quote(c.dir.file("d.npz")));
-  ASSERT_EQ(d.exit_code, 0) << d.err;
-  const auto t = c.run("train appearance --data " + shell_quote(c.dir.file("d.npz")) + " --config " +
-                       shell_quote(c.dir.file("tiny.yaml")) + " -o " + shell_quote(c.dir.file("tiny.pt")));
-  ASSERT_EQ(t.exit_code, 0) << t.err;
+  const std::string tiny = c.tiny_model();
+  ASSERT_FALSE(::testing::Test::HasFailure());
   const std::string args = "transfer " + shell_quote(c.source) + " " + shell_quote(c.target) +
-                           " --fit-appearance 0.1 --base-appearance-model " + shell_quote(c.dir.file("tiny.pt")) +
+                           " --fit-appearance 0.1 --base-appearance-model " + shell_quote(tiny) +
                            " --json -o " + shell_quote(c.dir.file("fit.mp4"));
   const json first = parse(c.run(args));
   ASSERT_FALSE(first.empty());

@@ -118,4 +118,14 @@ std::pair<int64_t, int64_t> parse_rational(const std::string& text) {
   return {std::stoll(text.substr(0, slash)), std::stoll(text.substr(slash + 1))};
 }
 
+std::vector<std::string> part_files(const std::filesystem::path& dir) {
+  std::vector<std::string> found;
+  std::error_code ec;
+  for (std::filesystem::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    if (name.size() >= 5 && name.compare(name.size() - 5, 5, ".part") == 0) found.push_back(it->path().string());
+  }
+  return found;
+}
+
 }  // namespace reenact::test

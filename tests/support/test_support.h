@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 #include <opencv2/core/mat.hpp>
@@ -51,5 +52,9 @@ double psnr(const cv::Mat& a, const cv::Mat& b);
 
 // Parses a rational "30000/1001" into {num, den}.
 std::pair<int64_t, int64_t> parse_rational(const std::string& text);
+
+// The part files a writer left in `dir` (names ending ".part": io/file_lock.h unique_part_path and
+// the video writer's "<out>.part"), to check that an atomic write left none behind.
+std::vector<std::string> part_files(const std::filesystem::path& dir);
 
 }  // namespace reenact::test
