@@ -9,6 +9,17 @@
 #
 # REENACT: the reenact binary (default: reenact on PATH, else build/pipeline/reenact beside this
 # script's repository). Extra arguments after OUTDIR go to `reenact batch` (e.g. --jobs 2).
+#
+# The cache (pose tracks, clean plates, fitted appearance models; $XDG_CACHE_HOME/reenact, else
+# ~/.cache/reenact) should be one folder every task sees, so that each person is tracked and fitted
+# once for the whole array: the home directory on the cluster's shared file system does it (the
+# default), or `export XDG_CACHE_HOME=/shared/project/cache` before sbatch (the environment is passed
+# on). Tasks that need the same entry coordinate through flock(2) lock files beside it: one fits,
+# the others wait (their log says for whom) and reuse it; a task killed or cancelled mid-fit frees
+# its lock, and the next resumes from the checkpoint. Linux's NFS client turns flock into NFS byte
+# range locks (NLM for NFSv3, native in NFSv4), arbitrated by the server; a file system that
+# refuses locks makes the task fail naming the lock file. A node-local cache instead
+# (XDG_CACHE_HOME=/tmp/...) works too, but fits each person once per node, not once in all.
 #SBATCH --job-name=reenact-batch
 #SBATCH --cpus-per-task=2
 #SBATCH --mem=4G

@@ -4,7 +4,9 @@
 # scripts/slurm/batch.sbatch as a 4-task array over a small job list on the demo clips, waits,
 # prints squeue while it runs and the job-completion records, then runs the same list unsharded
 # with `reenact batch` and checks that every output equals the array's (pose tracks array by
-# array, renders frame by frame). Stops the cluster on exit. Needs root (or sudo) for apt.
+# array, renders frame by frame); then 4 array tasks of transfers onto one target sharing one
+# cache: exactly one fits the appearance model, the others wait and reuse it, the 4 videos are the
+# same. Stops the cluster on exit. Needs root (or sudo) for apt.
 #
 #   scripts/slurm/test_local_cluster.sh [BUILD_DIR]      (default: build)
 #
@@ -146,5 +148,35 @@ for s in status:
         assert md5(f"{a}/{rel}") == md5(f"{b}/{rel}"), rel
     same += 1
 print(f"[slurm-test] equal to the unsharded run: {same} of {len(status)} outputs", file=sys.stderr)
+EOF
+# --- 4 array tasks onto one target, one shared cache: one fit, the others wait for it and reuse it --
+say "sbatch --array=0-3: 4 transfers onto one target, one cache ($work/cache)"
+export XDG_CACHE_HOME=$work/cache   # sbatch passes the environment on: every task shares this cache
+printf 'network: {resolution: 32, base_channels: 8, max_channels: 16, blocks_per_scale: 1}\nobjective: {perceptual: none}\ntraining: {steps: 2, batch: 4}\n' > "$work/tiny.yaml"
+"$reenact" -q --threads 1 appearance dataset "$demo/target_aerobics.mp4" --size 32 -o "$work/tiny.npz"
+"$reenact" -q --threads 1 train appearance --data "$work/tiny.npz" --config "$work/tiny.yaml" -o "$work/tiny.pt"
+{
+  echo "id,command,source,target,fit_appearance,options"
+  for k in 1 2 3 4; do echo "fit$k,transfer,$demo/source_walk.mp4,$demo/target_aerobics.mp4,0.1,--base-appearance-model $work/tiny.pt"; done
+} > "$work/fit_jobs.csv"
+job=$(cd "$root" && REENACT=$reenact sbatch --parsable --array=0-3 --cpus-per-task=1 --mem=3G \
+        --output="$work/fit-%A_%a.out" scripts/slurm/batch.sbatch "$work/fit_jobs.csv" "$work/out/fit")
+job=${job%%;*}
+for _ in $(seq 600); do
+  [ -z "$(squeue -h -j "$job" 2>/dev/null || true)" ] && break
+  sleep 2
+done
+/usr/bin/python3 - "$work/out/fit" <<'EOF'
+import collections, json, subprocess, sys
+out = sys.argv[1]
+status = [json.loads(l) for l in open(out + "/status.jsonl")]
+assert [s["state"] for s in status] == ["done"] * 4, status
+how = collections.Counter(s.get("appearance_fit") for s in status)
+print(f"[slurm-test] fit array: 4 tasks done, appearance {dict(how)}", file=sys.stderr)
+assert how["fitted"] == 1 and how["fitted"] + how["waited"] + how["cached"] == 4, how
+md5 = lambda p: subprocess.run(["ffmpeg", "-v", "error", "-i", p, "-f", "framemd5", "-"],
+                               capture_output=True, text=True, check=True).stdout.split("\n", 4)[-1]
+assert len({md5(s["output"]) for s in status}) == 1, "the 4 outputs differ"
+print("[slurm-test] fit array: the 4 outputs are the same video", file=sys.stderr)
 EOF
 say "ok"
