@@ -18,13 +18,13 @@ echo "|---|---|---|---|---|"
 mkdir -p "$work/a"
 t0=$(now)
 for k in $(seq "$n"); do
-  (XDG_CACHE_HOME=$work/a/cache "$reenact" --threads 1 transfer "$src" "$tgt" --fit-appearance "$fit" \
-     -o "$work/a/out$k.mp4" > /dev/null 2> "$work/a/log$k"; echo $? > "$work/a/rc$k") &
+  (rc=0; XDG_CACHE_HOME=$work/a/cache "$reenact" --threads 1 transfer "$src" "$tgt" --fit-appearance "$fit" \
+     -o "$work/a/out$k.mp4" > /dev/null 2> "$work/a/log$k" || rc=$?; echo $rc > "$work/a/rc$k") &
 done
 wait
 t1=$(now)
-fits=$(grep -l "fitting the appearance model" "$work"/a/log* | wc -l)
-fails=$(grep -vx 0 "$work"/a/rc* | wc -l)
+fits=$({ grep -l "fitting the appearance model" "$work"/a/log* || true; } | wc -l)
+fails=$({ grep -vx 0 "$work"/a/rc* || true; } | wc -l)
 echo "| $n transfers started together onto one target | $n | $fits | $fails | $(awk "BEGIN { printf \"%.1f\", $t1 - $t0 }") |"
 for k in $(seq "$n"); do
   [ "$(cat "$work/a/rc$k")" = 0 ] || sed -n '$p' "$work/a/log$k" | sed "s/^/  failure $k: /" >&2
@@ -39,6 +39,6 @@ t0=$(now)
 rc=0
 XDG_CACHE_HOME=$work/b/cache "$reenact" -q --threads 2 batch "$work/b/jobs.csv" -o "$work/b/out" --jobs 2 || rc=$?
 t1=$(now)
-fits=$(grep -l "fitting the appearance model" "$work"/b/out/logs/*.log | wc -l)
+fits=$({ grep -l "fitting the appearance model" "$work"/b/out/logs/*.log || true; } | wc -l)
 fails=$(grep -c '"state":"failed"' "$work/b/out/status.jsonl" || true)
 echo "| batch, 4 rows onto one target, --jobs 2 (exit $rc) | 4 (2 at a time) | $fits | $fails | $(awk "BEGIN { printf \"%.1f\", $t1 - $t0 }") |"
