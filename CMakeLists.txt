@@ -32,6 +32,9 @@ find_package(libzip REQUIRED)
 find_package(yaml-cpp REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# __FILE__ (assertion messages) relative to the source tree: the binary holds no path of the machine
+# that built it (tests/install/test_install.sh checks).
+add_compile_options(-ffile-prefix-map=${CMAKE_SOURCE_DIR}/=)
 if(REENACT_FUZZ)
   if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
     message(FATAL_ERROR "REENACT_FUZZ needs clang (e.g. -DCMAKE_CXX_COMPILER=clang++-16)")

@@ -14,13 +14,17 @@ trap 'rm -rf "$tmp"' EXIT
 prefix=$tmp/prefix
 cmake --install "$build" --prefix "$prefix" > "$tmp/install.log"
 say "installed $(find "$prefix" -type f | wc -l) files, $(du -sh "$prefix" | cut -f1), into $prefix"
-# No path of the source tree may be compiled in for the defaults.
-if grep -aq "$src/models" "$prefix/bin/reenact"; then
-  say "FAIL: the binary holds '$src/models' (a compiled-in source path)"; exit 1
+# No path of the source tree may be compiled in (defaults, __FILE__ of assertions).
+if grep -aq "$src/" "$prefix/bin/reenact"; then
+  say "FAIL: the binary holds '$src/': $(grep -ao "$src/[^[:space:]]*" "$prefix/bin/reenact" | head -3 | tr '\n' ' ')"; exit 1
 fi
 
 export PREFIX=$prefix SRC=$src BUILD=$build TMP=$tmp
-unshare --mount --propagation private bash -euo pipefail -c '
+# Root makes a mount namespace of its own; anyone else an unprivileged user namespace with one.
+ns=(unshare --mount --propagation private)
+[ "$(id -u)" -eq 0 ] || ns=(unshare --user --map-root-user --mount --propagation private)
+"${ns[@]}" true 2>/dev/null || { say "FAIL: cannot make a mount namespace (${ns[*]}) to hide the source tree"; exit 1; }
+"${ns[@]}" bash -euo pipefail -c '
   mount -t tmpfs -o size=1m reenact-hidden "$SRC"
   case "$BUILD/" in "$SRC"/*) ;; *) mount -t tmpfs -o size=1m reenact-hidden "$BUILD" ;; esac
   [ -z "$(ls -A "$SRC")" ] || { echo "[install-test] FAIL: $SRC still visible"; exit 1; }
