@@ -97,7 +97,7 @@ install(FILES models/human-models/LICENSE models/human-models/package.json
 install(DIRECTORY configs DESTINATION ${REENACT_INSTALL_DATA})
 install(FILES demo/source_walk.mp4 demo/target_aerobics.mp4 demo/README.md DESTINATION ${REENACT_INSTALL_DATA}/demo)
 install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
-install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR} FILES_MATCHING PATTERN "*.md")
+install(DIRECTORY docs/ DESTINATION ${CMAKE_INSTALL_DOCDIR}/docs FILES_MATCHING PATTERN "*.md")  # README links docs/…
 
 # `cpack -G DEB` in the build folder: reenact_<version>_<arch>.deb, installed under /usr; its
 # Depends come from dpkg-shlibdeps over the binary (the Debian packages of the libraries it links).
