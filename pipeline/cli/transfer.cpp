@@ -405,6 +405,8 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
     }
   }
   bar.finish();
+  // The writer opens on the first frame (its size comes from it); no frame means nothing to close.
+  if (!writer) throw Error(ErrorCode::kInput, "nothing to render into '" + o.out + "': the re-enactment has no frames");
   const auto tc = Clock::now();
   writer->close();
   encode_s += std::chrono::duration<double>(Clock::now() - tc).count();

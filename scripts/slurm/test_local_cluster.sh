@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# A real Slurm on this machine: installs Debian's slurm-wlm and munge if missing, starts a one-node
+# A real Slurm on this machine (Debian's slurm-wlm and munge, installed by scripts/setup.sh): a one-node
 # cluster (munged, slurmctld, slurmd; localhost only, state in a temp folder), submits
 # scripts/slurm/batch.sbatch as a 4-task array over a small job list on the demo clips, waits,
 # prints squeue while it runs and the job-completion records, then runs the same list unsharded
@@ -20,11 +20,9 @@ reenact=$build/pipeline/reenact
 say() { printf '[slurm-test] %s\n' "$*" >&2; }
 as_root() { if [ "$(id -u)" -eq 0 ]; then "$@"; else sudo "$@"; fi; }
 
+# A test installs nothing: scripts/setup.sh (which `make test` runs first) installs both.
 if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
-  say "installing slurm-wlm and munge (Debian packages)"
-  as_root apt-get -o DPkg::Lock::Timeout=600 update -qq
-  as_root env DEBIAN_FRONTEND=noninteractive apt-get -o DPkg::Lock::Timeout=600 install -y -qq \
-    --no-install-recommends slurm-wlm munge >/dev/null
+  say "slurm-wlm and munge are not installed: run scripts/setup.sh (or apt-get install slurm-wlm munge)"; exit 1
 fi
 
 work=$(mktemp -d /tmp/reenact-slurm.XXXXXX)

@@ -35,19 +35,24 @@ std::vector<uint8_t> bytes_of(const fs::path& p) {
 TEST(FuzzRegressions, EveryCommittedFindingIsRejectedCleanly) {
   const fs::path root = fs::path(REENACT_SOURCE_DIR) / "tests/fuzz/regressions";
   int replayed = 0;
-  if (fs::is_directory(root)) {
-    for (const auto& dir : fs::directory_iterator(root)) {
-      const std::string target = dir.path().filename().string();
-      ASSERT_TRUE(targets().count(target)) << "unknown fuzz target folder " << dir.path();
-      for (const auto& f : fs::directory_iterator(dir)) {
-        const std::vector<uint8_t> b = bytes_of(f.path());
-        SCOPED_TRACE(f.path().string());
-        EXPECT_NO_THROW(targets().at(target)(b.data(), b.size()));
-        ++replayed;
-      }
+  ASSERT_TRUE(fs::is_directory(root)) << root << " is missing: the committed findings are what this test replays";
+  for (const auto& dir : fs::directory_iterator(root)) {
+    const std::string target = dir.path().filename().string();
+    ASSERT_TRUE(targets().count(target)) << "unknown fuzz target folder " << dir.path();
+    for (const auto& f : fs::directory_iterator(dir)) {
+      const std::vector<uint8_t> b = bytes_of(f.path());
+      SCOPED_TRACE(f.path().string());
+      EXPECT_NO_THROW(targets().at(target)(b.data(), b.size()));
+      ++replayed;
     }
   }
   std::printf("[ fuzz ] %d findings replayed\n", replayed);
+  // A replay of nothing would pass whatever the parsers do: every committed file is replayed, and
+  // there are some (7 today).
+  int committed = 0;
+  for (const auto& e : fs::recursive_directory_iterator(root)) committed += e.is_regular_file();
+  EXPECT_GT(committed, 0);
+  EXPECT_EQ(replayed, committed);
 }
 
 // The model-file target edits valid models: they must load unedited, or it would fuzz only the

@@ -1,6 +1,10 @@
 // The `reenact` binary as a user runs it: results on stdout, one clear error line on stderr,
 // exit codes from the README's table, frames dumped where asked.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <pty.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <filesystem>
@@ -172,10 +176,29 @@ TEST(Progress, FormatsBarRateAndEta) {
   EXPECT_EQ(format_progress("x", 0, 10, 0.0, "fps", 4), "x  [....]   0%  0/10  0.0 fps  ETA ?");
 }
 
-TEST(Progress, SilentWhenNotATerminal) {
-  // ctest captures stdout and stderr, so neither is a terminal here.
-  EXPECT_FALSE(pipeline::progress_wanted(false));
-  EXPECT_FALSE(pipeline::progress_wanted(true));
+// progress_wanted(quiet) in a child whose stdout and stderr are a fresh pseudo-terminal (tty) or
+// /dev/null, whatever this test's own are: 1 = wanted, 0 = not, -1 = the child failed.
+int progress_wanted_with(bool tty, bool quiet) {
+  int master = -1, slave = -1;
+  if (tty && openpty(&master, &slave, nullptr, nullptr, nullptr) != 0) return -1;
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const int fd = tty ? slave : ::open("/dev/null", O_WRONLY);
+    dup2(fd, STDOUT_FILENO);
+    dup2(fd, STDERR_FILENO);
+    _exit(pipeline::progress_wanted(quiet) ? 1 : 0);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  if (tty) ::close(master), ::close(slave);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+TEST(Progress, ShownOnATerminalOnlyAndNeverWhenQuiet) {
+  EXPECT_EQ(progress_wanted_with(true, false), 1);
+  EXPECT_EQ(progress_wanted_with(true, true), 0);
+  EXPECT_EQ(progress_wanted_with(false, false), 0);
+  EXPECT_EQ(progress_wanted_with(false, true), 0);
 }
 
 }  // namespace

@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 #include <sstream>
+#include <stdexcept>
 
 namespace reenact::test {
 
@@ -101,7 +102,9 @@ CommandResult run_command(const std::string& command) {
 
 void ffmpeg(const std::string& args) {
   CommandResult r = run_command("ffmpeg -nostdin -hide_banner -loglevel error -y " + args);
-  ASSERT_EQ(r.exit_code, 0) << "ffmpeg " << args << "\n" << r.err;
+  // An ASSERT here would only leave this helper: the test would go on without its fixture. The
+  // exception ends the test (GoogleTest reports it as a failure with this message).
+  if (r.exit_code != 0) throw std::runtime_error("ffmpeg " + args + " failed (exit " + std::to_string(r.exit_code) + "): " + r.err);
 }
 
 nlohmann::json ffprobe(const std::string& args, const std::string& file) {

@@ -39,7 +39,8 @@ struct CommandResult {
 };
 // Runs a shell command line, capturing stdout and stderr separately.
 CommandResult run_command(const std::string& command);
-// Runs ffmpeg with the given arguments (quiet, overwrite); fails the test if ffmpeg fails.
+// Runs ffmpeg with the given arguments (quiet, overwrite); throws std::runtime_error if ffmpeg fails,
+// which ends the calling test as failed (an assertion would end only this helper).
 void ffmpeg(const std::string& args);
 // ffprobe -of json with the given arguments on a file.
 nlohmann::json ffprobe(const std::string& args, const std::string& file);
