@@ -23,8 +23,8 @@ set_tests_properties(slurm_local_cluster PROPERTIES LABELS slurm TIMEOUT 900 RUN
 add_test(NAME install_demo_transfer COMMAND ${CMAKE_SOURCE_DIR}/tests/install/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(install_demo_transfer PROPERTIES LABELS install TIMEOUT 600)
 # Every file of tests/data/manifest.tsv is in the test data with its sha256 (the data in use:
-# $REENACT_TEST_DATA, else ../shared/data).
-add_test(NAME test_data_manifest COMMAND sh -c "exec '${CMAKE_SOURCE_DIR}/scripts/fetch-test-data.sh' --verify \"\${REENACT_TEST_DATA:-${REENACT_DEFAULT_TEST_DATA}}\"")
+# $REENACT_TEST_DATA, else ../shared/data), and the check catches a changed and a missing file.
+add_test(NAME test_data_manifest COMMAND sh -c "exec '${CMAKE_SOURCE_DIR}/tests/data/test_manifest.sh' '${CMAKE_SOURCE_DIR}' \"\${REENACT_TEST_DATA:-${REENACT_DEFAULT_TEST_DATA}}\"")
 set_tests_properties(test_data_manifest PROPERTIES LABELS docs)
 # docs/cli.md is what `reenact … --help` prints; docs/results/appearance-tables.md is what
 # scripts/appearance/eval_table.py makes of the committed JSON (REENACT_UPDATE_DOCS=1 rewrites both).
