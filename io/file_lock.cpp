@@ -4,8 +4,11 @@
 #include <sys/file.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <ctime>
 #include <filesystem>
@@ -92,6 +95,21 @@ std::string unique_part_path(const std::string& path) {
   return path + "." + std::to_string(::getpid()) + "-" + tag + ".part";
 }
 
+bool is_part_name(const std::string& rest) {
+  // "part" | "<pid>-<hex>.part", optionally after "ckpt." (the entry's checkpoint), optionally with
+  // libzip's own temporary suffix ".XXXXXX" (left when a writer dies inside zip_close).
+  std::string r = rest;
+  if (r.size() >= 11 && r[r.size() - 7] == '.' && r.compare(r.size() - 11, 4, "part") == 0) r.resize(r.size() - 7);
+  if (r.rfind("ckpt.", 0) == 0) r = r.substr(5);
+  if (r == "part") return true;
+  const size_t dash = r.find('-');
+  if (dash == 0 || dash == std::string::npos || r.size() < dash + 7 || r.compare(r.size() - 5, 5, ".part") != 0)
+    return false;
+  const std::string pid = r.substr(0, dash), tag = r.substr(dash + 1, r.size() - 5 - dash - 1);
+  return !tag.empty() && std::all_of(pid.begin(), pid.end(), [](unsigned char c) { return std::isdigit(c); }) &&
+         std::all_of(tag.begin(), tag.end(), [](unsigned char c) { return std::isxdigit(c); });
+}
+
 int remove_stale_parts(const std::string& path, double min_age_s) {
   const fs::path p(path);
   const fs::path folder = p.parent_path().empty() ? fs::path(".") : p.parent_path();
@@ -101,14 +119,14 @@ int remove_stale_parts(const std::string& path, double min_age_s) {
   const auto now = fs::file_time_type::clock::now();
   for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
-    if (name.size() < stem.size() + 4 || name.compare(0, stem.size(), stem) != 0 ||
-        name.compare(name.size() - 5, 5, ".part") != 0)
+    if (name.size() <= stem.size() || name.compare(0, stem.size(), stem) != 0 || !is_part_name(name.substr(stem.size())))
       continue;
     std::error_code e2;
+    if (!fs::is_regular_file(it->path(), e2)) continue;
     const auto written = fs::last_write_time(it->path(), e2);
     if (e2) continue;
     if (min_age_s > 0 && std::chrono::duration<double>(now - written).count() < min_age_s) continue;
-    if (fs::remove_all(it->path(), e2) > 0) ++removed;
+    if (fs::remove(it->path(), e2)) ++removed;
   }
   return removed;
 }

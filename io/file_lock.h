@@ -40,9 +40,13 @@ class FileLock {
 // the same folder (so the final rename is atomic).
 std::string unique_part_path(const std::string& path);
 
-// Removes the part files that writers of `path` left behind ("<path>.part", "<path>.*.part") when
-// they are older than `min_age_s` (0: all — only safe while holding the entry's FileLock).
-// Returns how many were removed.
+// Removes the part files that writers of `path` left behind — "<path>.part", "<path>.<pid>-<hex>.part",
+// the same after "<path>.ckpt.", and libzip's "<part>.XXXXXX" temporaries — when they are older
+// than `min_age_s` (0: all — only safe while holding the entry's FileLock). Nothing else: not
+// another path's parts ("<path>.mp4.part" of an output named "<path>.mp4"). Returns how many.
 int remove_stale_parts(const std::string& path, double min_age_s);
+
+// Whether `rest` (a file name after "<path>.") is one of the part names above.
+bool is_part_name(const std::string& rest);
 
 }  // namespace reenact::io

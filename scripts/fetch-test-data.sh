@@ -57,6 +57,6 @@ while IFS=$'\t' read -r path repo commit origin sha; do
   fi
 done < "$manifest"
 
-for b in "${bad[@]}"; do echo "fetch-test-data: $b" >&2; done
+for b in ${bad[@]+"${bad[@]}"}; do echo "fetch-test-data: $b" >&2; done
 echo "fetch-test-data: $ok of $total files in $dir match the manifest ($fetched fetched)"
 [ ${#bad[@]} -eq 0 ]

@@ -21,7 +21,7 @@ set_tests_properties(slurm_local_cluster PROPERTIES LABELS slurm TIMEOUT 900 RUN
 
 # The installed tree works away from the source tree (tests/install/test_install.sh, ~1 min).
 add_test(NAME install_demo_transfer COMMAND ${CMAKE_SOURCE_DIR}/tests/install/test_install.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
-set_tests_properties(install_demo_transfer PROPERTIES LABELS install TIMEOUT 600)
+set_tests_properties(install_demo_transfer PROPERTIES LABELS install TIMEOUT 600 SKIP_RETURN_CODE 77)
 # Every file of tests/data/manifest.tsv is in the test data with its sha256 (the data in use:
 # $REENACT_TEST_DATA, else ../shared/data), and the check catches a changed and a missing file.
 add_test(NAME test_data_manifest COMMAND sh -c "exec '${CMAKE_SOURCE_DIR}/tests/data/test_manifest.sh' '${CMAKE_SOURCE_DIR}' \"\${REENACT_TEST_DATA:-${REENACT_DEFAULT_TEST_DATA}}\"")

@@ -12,6 +12,7 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -106,6 +107,17 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& log, const 
   std::vector<char*> c_argv;
   for (const std::string& a : argv) c_argv.push_back(const_cast<char*>(a.c_str()));
   c_argv.push_back(nullptr);
+  // The child's environment, made before fork (setenv after it is not async-signal-safe): this one's,
+  // plus where transfer and sample write their summary, and — when several jobs share the cores —
+  // OpenMP threads that wait passively instead of spinning against each other (unless set already).
+  std::vector<std::string> env_text;
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "REENACT_RUN_REPORT=", 19) != 0) env_text.emplace_back(*e);
+  env_text.push_back("REENACT_RUN_REPORT=" + report);
+  if (passive_wait && !std::getenv("OMP_WAIT_POLICY")) env_text.emplace_back("OMP_WAIT_POLICY=passive");
+  std::vector<char*> c_env;
+  for (std::string& e : env_text) c_env.push_back(e.data());
+  c_env.push_back(nullptr);
   const pid_t parent = getpid();
   // The child inherits the batch's interrupt handler until execv: a SIGTERM in that window would set a
   // flag that execv then forgets, and the job would run to its end. So the stop signals are held back
@@ -131,10 +143,7 @@ pid_t spawn(const std::vector<std::string>& argv, const std::string& log, const 
     ::close(fd);
     const int null = ::open("/dev/null", O_RDONLY);
     if (null >= 0) dup2(null, STDIN_FILENO);
-    // Several jobs share the cores: spinning OpenMP threads would stall each other.
-    if (passive_wait) setenv("OMP_WAIT_POLICY", "passive", 0);
-    setenv("REENACT_RUN_REPORT", report.c_str(), 1);  // transfer and sample write their summary there
-    execv(c_argv[0], c_argv.data());
+    execve(c_argv[0], c_argv.data(), c_env.data());
     _exit(127);
   }
   return pid;

@@ -464,7 +464,13 @@ void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary
   for (json& w : out["windows"]) w.erase("result_mu"), w.erase("source_mu");  // the codes are in run.json
   if (o.json) std::cout << out.dump(2) << "\n";
   // `reenact batch` reads each job's summary from here (which job fitted a person, which reused it).
-  if (const char* report = std::getenv("REENACT_RUN_REPORT"); report && *report) write_text_file(out.dump(2) + "\n", report);
+  if (const char* report = std::getenv("REENACT_RUN_REPORT"); report && *report) {
+    try {  // the video is already in place: a report that cannot be written must not fail the run
+      write_text_file(out.dump(2) + "\n", report);
+    } catch (const Error& e) {
+      spdlog::warn("REENACT_RUN_REPORT: {}", e.what());
+    }
+  }
   spdlog::info("wrote '{}': {} frames at {:.2f} fps, {}x{} ({:.1f} s of work, {:.1f}x the video's duration)", o.out,
                summary["frames"].get<int64_t>(), summary["fps"].get<double>(), summary["width"].get<int>(),
                summary["height"].get<int>(), total, summary["realtime_factor"].get<double>());

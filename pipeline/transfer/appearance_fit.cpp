@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 
 #include "appearance/person_dataset.h"
@@ -28,7 +29,8 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   const std::string key = text_hash(key_text);
   // The finished model of this key, if one is in the cache.
   auto from_cache = [&](const char* how) {
-    if (!fs::exists(out.path) || fs::exists(out.path + ".ckpt")) return false;
+    // open(), not stat(): on NFS an open revalidates what another machine wrote (close-to-open).
+    if (!std::ifstream(out.path).good() || fs::exists(out.path + ".ckpt")) return false;
     try {
       out.model = appearance::load_appearance_model(out.path);
       out.from_cache = true;

@@ -178,7 +178,8 @@ fs::path cache_dir(const std::string& sub) {
   // used): a day is far beyond any write, so no live writer's part is touched.
   for (fs::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
     const std::string name = it->path().filename().string();
-    if (name.size() > 5 && name.compare(name.size() - 5, 5, ".part") == 0) {
+    const size_t n = name.size();  // "….part", or libzip's temporary "….part.XXXXXX"
+    if ((n > 5 && name.compare(n - 5, 5, ".part") == 0) || (n > 12 && name[n - 7] == '.' && name.compare(n - 12, 5, ".part") == 0)) {
       std::error_code e2;
       const auto age = fs::file_time_type::clock::now() - fs::last_write_time(it->path(), e2);
       if (!e2 && age > std::chrono::hours(24)) fs::remove(it->path(), e2);
@@ -246,10 +247,35 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   const std::string key = text_hash(file_hash(video) + "|" + kCacheFormat + "|" + r.landmark_model + "|" + config_text +
                                     "|plate=" + (r.clean_plate ? std::to_string(r.plate_samples) : "no"));
   fs::path npz_path, plate_path, camera_path;
-  std::unique_ptr<io::FileLock> lock;  // held until the entry is written
+  // The entry, if complete and readable (a corrupt one is tracked again, warned).
+  auto from_cache = [&]() -> std::optional<TrackedVideo> {
+    if (!fs::exists(npz_path) || (r.clean_plate && (!fs::exists(plate_path) || !fs::exists(camera_path))))
+      return std::nullopt;
+    try {
+      const io::NpzArchive cached = io::NpzArchive::read(npz_path.string());
+      if (r.strict && cached.has("video_damage"))  // the damage seen when it was tracked
+        throw_damaged(r, video, cached.get("video_damage").to_strings().at(0));
+      TrackedVideo v = from_track_npz(cached, video);
+      if (r.clean_plate) {
+        v.plate = cv::imread(plate_path.string(), cv::IMREAD_COLOR);
+        if (v.plate.cols != v.width || v.plate.rows != v.height)
+          throw Error(ErrorCode::kInput, "clean plate '" + plate_path.string() + "' is unreadable");
+        v.camera_motion = camera_from_npz(io::NpzArchive::read(camera_path.string()), v.body.frames);
+      }
+      v.from_cache = true;
+      spdlog::info("{} '{}': pose track from the cache ({})", r.what, video, npz_path.string());
+      return v;
+    } catch (const Error& e) {
+      spdlog::warn("cache entry for '{}' is unusable ({}); tracking again", video, e.what());
+      return std::nullopt;
+    }
+  };
+  std::unique_ptr<io::FileLock> lock;  // held from a miss until the entry is written
   if (r.use_cache) {
     const fs::path dir = cache_dir("tracks");
     npz_path = dir / (key + ".npz"), plate_path = dir / (key + ".plate.png"), camera_path = dir / (key + ".camera.npz");
+    // A hit needs no lock (entries appear by rename, whole), so a read-only shared cache still serves.
+    if (auto hit = from_cache()) return std::move(*hit);
     bool said = false;
     lock = std::make_unique<io::FileLock>((dir / (key + ".lock")).string(), "tracking of '" + video + "'",
                                           [&](const std::string& holder, double) {
@@ -259,26 +285,8 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
                                                            r.what, video, holder);
                                             said = true;
                                           });
+    if (auto hit = from_cache()) return std::move(*hit);  // tracked by the process we waited for
     for (const fs::path& p : {npz_path, plate_path, camera_path}) io::remove_stale_parts(p.string(), 0);
-    if (fs::exists(npz_path) && (!r.clean_plate || (fs::exists(plate_path) && fs::exists(camera_path)))) {
-      try {
-        const io::NpzArchive cached = io::NpzArchive::read(npz_path.string());
-        if (r.strict && cached.has("video_damage"))  // the damage seen when it was tracked
-          throw_damaged(r, video, cached.get("video_damage").to_strings().at(0));
-        TrackedVideo v = from_track_npz(cached, video);
-        if (r.clean_plate) {
-          v.plate = cv::imread(plate_path.string(), cv::IMREAD_COLOR);
-          if (v.plate.cols != v.width || v.plate.rows != v.height)
-            throw Error(ErrorCode::kInput, "clean plate '" + plate_path.string() + "' is unreadable");
-          v.camera_motion = camera_from_npz(io::NpzArchive::read(camera_path.string()), v.body.frames);
-        }
-        v.from_cache = true;
-        spdlog::info("{} '{}': pose track from the cache ({})", r.what, video, npz_path.string());
-        return v;
-      } catch (const Error& e) {
-        spdlog::warn("cache entry for '{}' is unusable ({}); tracking again", video, e.what());
-      }
-    }
   }
 
   pose::PoseConfig config = r.config_path.empty() ? pose::PoseConfig{} : pose::read_pose_config(r.config_path);

@@ -17,8 +17,11 @@
 # on). Tasks that need the same entry coordinate through flock(2) lock files beside it: one fits,
 # the others wait (their log says for whom) and reuse it; a task killed or cancelled mid-fit frees
 # its lock, and the next resumes from the checkpoint. Linux's NFS client turns flock into NFS byte
-# range locks (NLM for NFSv3, native in NFSv4), arbitrated by the server; a file system that
-# refuses locks makes the task fail naming the lock file. A node-local cache instead
+# range locks (NLM for NFSv3, native in NFSv4), arbitrated by the server — unless the home is
+# mounted with `nolock` or `local_lock=flock|all` (see `mount | grep nfs`): then locks hold only
+# within a node, silently, and two nodes may fit the same person at once (each writes a whole model
+# by rename, so the cache stays consistent; the work is done twice). A file system that refuses
+# locks makes the task fail naming the lock file. A node-local cache instead
 # (XDG_CACHE_HOME=/tmp/...) works too, but fits each person once per node, not once in all.
 #SBATCH --job-name=reenact-batch
 #SBATCH --cpus-per-task=2

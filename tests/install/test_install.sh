@@ -23,7 +23,9 @@ export PREFIX=$prefix SRC=$src BUILD=$build TMP=$tmp
 # Root makes a mount namespace of its own; anyone else an unprivileged user namespace with one.
 ns=(unshare --mount --propagation private)
 [ "$(id -u)" -eq 0 ] || ns=(unshare --user --map-root-user --mount --propagation private)
-"${ns[@]}" true 2>/dev/null || { say "FAIL: cannot make a mount namespace (${ns[*]}) to hide the source tree"; exit 1; }
+if ! "${ns[@]}" true 2>/dev/null; then  # e.g. a container without CAP_SYS_ADMIN: ctest reports it skipped
+  say "SKIP: cannot make a mount namespace (${ns[*]}) to hide the source tree"; exit 77
+fi
 "${ns[@]}" bash -euo pipefail -c '
   mount -t tmpfs -o size=1m reenact-hidden "$SRC"
   case "$BUILD/" in "$SRC"/*) ;; *) mount -t tmpfs -o size=1m reenact-hidden "$BUILD" ;; esac

@@ -27,10 +27,14 @@ using Clock = std::chrono::steady_clock;
 // until killed) and exits 0.
 pid_t holder(const std::string& lock, const std::string& flag, int hold_ms) {
   const pid_t pid = fork();
-  if (pid == 0) {
-    FileLock l(lock, "test holder");
-    std::ofstream(flag) << "locked";
-    std::this_thread::sleep_for(std::chrono::milliseconds(hold_ms));
+  if (pid == 0) {  // the child must never return into GoogleTest
+    try {
+      FileLock l(lock, "test holder");
+      std::ofstream(flag) << "locked";
+      std::this_thread::sleep_for(std::chrono::milliseconds(hold_ms));
+    } catch (...) {
+      _exit(1);
+    }
     _exit(0);
   }
   return pid;
@@ -110,18 +114,23 @@ TEST(FileLock, PartNamesAreUniqueAndStalePartsGoByAge) {
   EXPECT_EQ(one.rfind(entry + "." + std::to_string(getpid()) + "-", 0), 0u) << one;
   EXPECT_EQ(fs::path(one).extension(), ".part");
 
-  for (const std::string& f : {entry + ".part", entry + ".1-aa.part", entry + ".ckpt.2-bb.part", entry, entry + ".lock",
-                               tmp.file("other.npz.3-cc.part")})
+  // The entry's parts (old-style, writer-unique, its checkpoint's, libzip's temporary) and what must stay:
+  // the entry, its lock, another entry's part, and the part of an output named "<entry>.mp4".
+  for (const std::string& f : {entry + ".part", entry + ".1-aa.part", entry + ".ckpt.2-bb.part",
+                               entry + ".3-cc.part.Xy12Z9", entry, entry + ".lock", tmp.file("other.npz.3-cc.part"),
+                               entry + ".mp4.part", entry + ".mp4.4-dd.part"})
     std::ofstream(f) << "x";
   EXPECT_EQ(remove_stale_parts(entry, 3600), 0);  // all are new
   const auto old = fs::file_time_type::clock::now() - std::chrono::hours(2);
   fs::last_write_time(entry + ".1-aa.part", old);
   EXPECT_EQ(remove_stale_parts(entry, 3600), 1);
   EXPECT_FALSE(fs::exists(entry + ".1-aa.part"));
-  EXPECT_EQ(remove_stale_parts(entry, 0), 2);  // the rest of the entry's parts
-  EXPECT_TRUE(fs::exists(entry));
-  EXPECT_TRUE(fs::exists(entry + ".lock"));
-  EXPECT_TRUE(fs::exists(tmp.file("other.npz.3-cc.part")));  // another entry's
+  EXPECT_EQ(remove_stale_parts(entry, 0), 3);  // the rest of the entry's parts
+  for (const std::string& f : {entry + ".part", entry + ".ckpt.2-bb.part", entry + ".3-cc.part.Xy12Z9"})
+    EXPECT_FALSE(fs::exists(f)) << f;
+  for (const std::string& f : {entry, entry + ".lock", tmp.file("other.npz.3-cc.part"), entry + ".mp4.part",
+                               entry + ".mp4.4-dd.part"})
+    EXPECT_TRUE(fs::exists(f)) << f;
 }
 
 TEST(FileLock, AnUncreatableLockFileIsAnOutputErrorNamingIt) {

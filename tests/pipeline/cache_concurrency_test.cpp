@@ -11,6 +11,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <thread>
 
@@ -133,12 +134,46 @@ TEST(CacheConcurrency, AFitKilledMidwayIsResumedAndAPlantedPartIsNeverRead) {
   const json j = json::parse(second.out);
   EXPECT_EQ(j["appearance"]["fit"], "fitted");
   EXPECT_EQ(j["appearance"]["steps"], 240);
-  // It went on from the killed fit's checkpoint, not from the start, and removed what was planted.
-  EXPECT_NE(second.err.find("resumed from '" + checkpoint.string() + "' at step 60"), std::string::npos) << second.err;
-  EXPECT_NE(second.err.find("removed 3 part file(s)"), std::string::npos) << second.err;
+  // It went on from the killed fit's checkpoint (step 60, or 120 or 180 if the kill came late), not
+  // from the start, and removed what was planted (and whatever part the kill itself left).
+  const std::string resumed = "resumed from '" + checkpoint.string() + "' at step ";
+  const size_t at = second.err.find(resumed);
+  ASSERT_NE(at, std::string::npos) << second.err;
+  const int step = std::stoi(second.err.substr(at + resumed.size()));
+  EXPECT_TRUE(step == 60 || step == 120 || step == 180) << step;
+  const size_t removed = second.err.find("removed ");
+  ASSERT_NE(removed, std::string::npos) << second.err;
+  EXPECT_GE(std::stoi(second.err.substr(removed + 8)), 3) << second.err;
   EXPECT_TRUE(fs::exists(model));
   EXPECT_FALSE(fs::exists(checkpoint));
   EXPECT_TRUE(test::part_files(t.clips.cache).empty()) << "planted parts are removed under the lock";
+}
+
+// Rows a1, a2 onto one person and b1 onto another, two jobs at once: a2 would fit what a1 fits, so
+// b1 starts beside a1, and a2 only after a1 is done — it finds a1's model in the cache ("cached";
+// started beside a1 it would have "waited").
+TEST(CacheConcurrency, BatchStartsAnotherPersonsJobBeforeASecondFitOfTheSame) {
+  Transfers t;
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string csv = t.clips.dir.file("jobs.csv"), out = t.clips.dir.file("out");
+  const std::string fit = ",0.1,--base-appearance-model " + t.tiny + "\n";
+  std::ofstream(csv) << "id,command,source,target,fit_appearance,options\n"
+                     << "a1,transfer," << t.clips.source << "," << t.clips.target << fit
+                     << "a2,transfer," << t.clips.source << "," << t.clips.target << fit
+                     << "b1,transfer," << t.clips.target << "," << t.clips.source << fit;
+  const auto r = test::run_command("XDG_CACHE_HOME=" + shell_quote(t.clips.cache) + " " + shell_quote(REENACT_BINARY) +
+                                   " -q --threads 2 batch " + shell_quote(csv) + " -o " + shell_quote(out) + " --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  std::map<std::string, std::string> how;
+  std::ifstream status(out + "/status.jsonl");
+  for (std::string line; std::getline(status, line);) {
+    const json s = json::parse(line);
+    EXPECT_EQ(s["state"], "done") << line;
+    how[s["job"].get<std::string>()] = s.value("appearance_fit", "");
+  }
+  EXPECT_EQ(how["a1"], "fitted");
+  EXPECT_EQ(how["b1"], "fitted");
+  EXPECT_EQ(how["a2"], "cached");
 }
 
 TEST(CacheConcurrency, BatchWithTwoJobsAtOnceFitsOneTargetOnce) {
