@@ -16,141 +16,100 @@
 #include "pose/pose_models.h"
 #include "pose/sides.h"
 #include "pose/tracker.h"
+#include "pose/video_track.h"
 
 namespace reenact::appearance {
 namespace {
 
 using io::NpyArray;
 constexpr const char* kFormat = "reenact-person-dataset-1";
-constexpr int kMaskMaxSide = 640;  // masks are kept at this size between the passes (BlazePose's
-                                   // own mask is 256 px in its ROI, so little is lost)
 
-struct TrackedFrame {
-  int64_t index = 0;
-  double pts_s = 0;
-  bool found = false;
-  std::array<Eigen::Vector2f, 33> px{};
-  std::array<float, 33> visibility{};
-  cv::Mat small_mask;  // CV_8U, frame scaled by mask_scale
-};
-
-BodyKeypoints h36m_keypoints(const TrackedFrame& f) {
-  BodyKeypoints kp;
-  kp.px = pose::h36m_from_blazepose(f.px);
-  kp.visibility = pose::h36m_visibility_from_blazepose(f.visibility);
-  return kp;
+BodyKeypoints h36m_keypoints(const pose::FramePose& f) {
+  std::array<Eigen::Vector2f, 33> px;
+  std::array<float, 33> vis;
+  for (int j = 0; j < 33; ++j) px[j] = f.landmarks.body[j].image_px.head<2>(), vis[j] = f.landmarks.body[j].visibility;
+  return {pose::h36m_from_blazepose(px), pose::h36m_visibility_from_blazepose(vis)};
 }
 
-std::vector<TrackedFrame> track_video(const std::string& path, const DatasetOptions& options,
-                                      std::shared_ptr<const pose::PoseModels> models,
-                                      const pose::TrackerOptions& tracker_options, const DatasetProgress& progress,
-                                      double& mask_scale) {
-  io::VideoReader reader(path);
-  pose::TrackerOptions t = tracker_options;
-  t.segmentation = true;
-  pose::PoseTracker tracker(t, std::move(models));
-  mask_scale = std::min(1.0, double(kMaskMaxSide) / std::max(reader.frame_width(), reader.frame_height()));
-  std::optional<pose::VideoMatting> matting;
-  if (options.mask == MaskSource::kRvm)
-    matting.emplace(std::make_shared<const pose::GraphModel>(pose::load_pose_model(
-        options.models_dir.empty() ? pose::default_models_dir() : options.models_dir, "rvm")));
-  const int64_t total = options.max_frames > 0 ? std::min(options.max_frames, reader.info().frame_count)
-                                               : reader.info().frame_count;
-  std::vector<TrackedFrame> out;
-  std::vector<pose::FramePose> poses;
-  for (io::Frame f; (options.max_frames == 0 || reader.frames_read() < options.max_frames) && reader.read(f);) {
-    pose::FramePose p = tracker.process(f);
-    TrackedFrame tf;
-    tf.index = f.index;
-    tf.pts_s = f.pts_s;
-    tf.found = p.found && !p.mask.empty();
-    if (tf.found) cv::resize(p.mask, tf.small_mask, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
-    if (matting) {  // every frame, found or not: RVM's recurrent state follows the video
-      cv::Mat small;
-      cv::resize(f.bgr, small, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
-      cv::Mat alpha = matting->next(small);
-      if (tf.found) {  // other people stay out: only near the tracked person's own mask
-        cv::Mat near;
-        const int r = std::max(1, int(0.05 * std::max(small.cols, small.rows)));
-        cv::dilate(tf.small_mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
-        tf.small_mask = cv::min(alpha, near);
-      }
-    }
-    p.mask.release();
-    poses.push_back(std::move(p));
-    out.push_back(std::move(tf));
-    if (progress.frame) progress.frame(path, static_cast<int64_t>(out.size()), total);
-  }
-  if (const io::ReadIntegrity integrity = reader.integrity(); options.strict && integrity.damaged())
-    throw Error(ErrorCode::kInput, "'" + path + "': " + integrity.describe() +
-                                       "; --strict refuses it (without --strict the frames that decode are used)");
-  // Left/right over the whole video, then the smoothing (the stickman's colours follow the sides).
-  pose::finish_track(poses, t);
-  for (size_t i = 0; i < out.size(); ++i)
-    if (out[i].found)
-      for (int j = 0; j < 33; ++j) {
-        out[i].px[j] = poses[i].landmarks.body[j].image_px.head<2>();
-        out[i].visibility[j] = poses[i].landmarks.body[j].visibility;
-      }
-  return out;
-}
-
-void add_video(PersonDataset& data, const std::string& path, const DatasetOptions& options,
-               std::shared_ptr<const pose::PoseModels> models, const pose::TrackerOptions& tracker,
-               const DatasetProgress& progress) {
-  double mask_scale = 1;
-  const std::vector<TrackedFrame> tracked = track_video(path, options, models, tracker, progress, mask_scale);
-  const io::VideoInfo info = io::probe_video(path);
-  const double fps = info.fps.value();
-  std::vector<std::optional<CropBox>> raw(tracked.size());
+// One video's crops, from its track: the frames are decoded once, up to the last one cropped
+// (RVM: every frame, its recurrent state follows the video).
+void add_video(PersonDataset& data, const pose::VideoTrack& v, const DatasetOptions& options,
+               pose::VideoMatting* matting, const DatasetProgress& progress) {
+  const std::vector<pose::FramePose>& poses = v.track.frames;
+  const size_t T = poses.size();
+  if (v.masks.size() != T)
+    throw Error(ErrorCode::kInput, "the pose track of '" + v.video + "' has no person masks (track it with masks)");
+  const double fps = v.track.body.fps;
+  std::vector<std::optional<CropBox>> raw(T);
   int64_t found = 0;
-  for (size_t i = 0; i < tracked.size(); ++i)
-    if (tracked[i].found) raw[i] = crop_box_for(h36m_keypoints(tracked[i]), options.crop), ++found;
+  for (size_t i = 0; i < T; ++i)
+    if (poses[i].found && !v.masks[i].empty()) raw[i] = crop_box_for(h36m_keypoints(poses[i]), options.crop), ++found;
   if (found == 0)
-    throw Error(ErrorCode::kNoPerson, "no person found in '" + path + "' (" + std::to_string(tracked.size()) +
+    throw Error(ErrorCode::kNoPerson, "no person found in '" + v.video + "' (" + std::to_string(T) +
                                           " frames); the appearance model needs a video of one whole person");
   const std::vector<CropBox> boxes = smooth_boxes(raw, fps, options.crop);
-  const double t_end = tracked.back().pts_s;
-  const double t_held = tracked.front().pts_s + (1 - options.held_out_fraction) * (t_end - tracked.front().pts_s);
+  const double t_end = poses.back().pts_s;
+  const double t_held = poses.front().pts_s + (1 - options.held_out_fraction) * (t_end - poses.front().pts_s);
+  auto kept = [&](size_t i) {  // in the dataset, and whether held out
+    if (!raw[i]) return 0;
+    if (poses[i].pts_s >= t_held) return 2;
+    return poses[i].pts_s >= t_held - options.gap_s ? 0 : 1;  // 0: the gap
+  };
+  size_t end = 0;
+  for (size_t i = 0; i < T; ++i)
+    if (kept(i)) end = i + 1;
+  if (matting) end = T;
   const int person = static_cast<int>(data.videos.size());
-  io::VideoReader reader(path);
-  data.videos.push_back({path, reader.frame_width(), reader.frame_height(), fps});
+  data.videos.push_back({v.video, v.width, v.height, fps});
   const int S = options.crop_size;
+  const double mask_scale = v.mask_scale;
   int train = 0, held = 0;
+  io::VideoReader reader(v.video);
   size_t i = 0;
-  for (io::Frame f; i < tracked.size() && reader.read(f); ++i) {
-    const TrackedFrame& t = tracked[i];
-    if (!t.found) continue;
-    const bool held_out = t.pts_s >= t_held;
-    if (!held_out && t.pts_s >= t_held - options.gap_s) continue;  // the gap
+  for (io::Frame f; i < end && reader.read(f); ++i) {
+    cv::Mat small_mask = v.masks[i];
+    if (matting) {
+      cv::Mat small;
+      cv::resize(f.bgr, small, cv::Size(), mask_scale, mask_scale, cv::INTER_AREA);
+      const cv::Mat alpha = matting->next(small);
+      if (!small_mask.empty()) {  // other people stay out: only near the tracked person's own mask
+        cv::Mat near;
+        const int r = std::max(1, int(0.05 * std::max(small.cols, small.rows)));
+        cv::dilate(small_mask, near, cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * r + 1, 2 * r + 1}));
+        small_mask = cv::min(alpha, near);
+      }
+    }
+    if (progress.frame) progress.frame(v.video, static_cast<int64_t>(i + 1), static_cast<int64_t>(end));
+    const int k = kept(i);
+    if (k == 0) continue;
+    const pose::FramePose& p = poses[i];
     PersonFrame pf;
     pf.person = person;
-    pf.frame = t.index;
-    pf.pts_s = t.pts_s;
-    pf.held_out = held_out;
+    pf.frame = static_cast<int64_t>(i);
+    pf.pts_s = p.pts_s;
+    pf.held_out = k == 2;
     pf.box = boxes[i];
     pf.image = crop_image(f.bgr, pf.box, S);
     CropBox small = pf.box;
     small.cx = (small.cx + 0.5) * mask_scale - 0.5, small.cy = (small.cy + 0.5) * mask_scale - 0.5;
     small.side_px *= mask_scale;
-    pf.mask = crop_image(t.small_mask, small, S, true);
-    pf.joints = to_crop(h36m_keypoints(t), pf.box, S);
+    pf.mask = crop_image(small_mask, small, S, true);
+    pf.joints = to_crop(h36m_keypoints(p), pf.box, S);
     const cv::Mat m = pf.box.crop_from_image(S);
     for (int j = 0; j < 33; ++j) {
-      const Eigen::Vector2f& p = t.px[j];
-      pf.landmarks[j] = {static_cast<float>(m.at<double>(0, 0) * p.x() + m.at<double>(0, 2)),
-                         static_cast<float>(m.at<double>(1, 1) * p.y() + m.at<double>(1, 2)), t.visibility[j]};
+      const Eigen::Vector3f& q = p.landmarks.body[j].image_px;
+      pf.landmarks[j] = {static_cast<float>(m.at<double>(0, 0) * q.x() + m.at<double>(0, 2)),
+                         static_cast<float>(m.at<double>(1, 1) * q.y() + m.at<double>(1, 2)), p.landmarks.body[j].visibility};
     }
-    (held_out ? held : train)++;
+    (pf.held_out ? held : train)++;
     data.frames.push_back(std::move(pf));
   }
   if (train < options.min_train_frames)
-    throw Error(ErrorCode::kInput, "'" + path + "': only " + std::to_string(train) + " training frames with a pose (" +
-                                       std::to_string(found) + " of " + std::to_string(tracked.size()) +
+    throw Error(ErrorCode::kInput, "'" + v.video + "': only " + std::to_string(train) + " training frames with a pose (" +
+                                       std::to_string(found) + " of " + std::to_string(T) +
                                        " frames have one); the appearance model needs at least " +
                                        std::to_string(options.min_train_frames) + ": use a longer video");
-  spdlog::info("'{}': {} of {} frames with a pose -> {} train, {} held-out crops", path, found, tracked.size(), train,
-               held);
+  spdlog::info("'{}': {} of {} frames with a pose -> {} train, {} held-out crops", v.video, found, T, train, held);
 }
 
 template <typename T>
@@ -187,15 +146,26 @@ void DatasetOptions::validate() const {
   if (min_train_frames < 1) bad("min_train_frames must be >= 1");
 }
 
-PersonDataset build_person_dataset(const std::vector<std::string>& videos, const DatasetOptions& options,
-                                   std::shared_ptr<const pose::PoseModels> models,
-                                   const pose::TrackerOptions& tracker, const DatasetProgress& progress) {
+void add_person_video(PersonDataset& data, const pose::VideoTrack& track, const DatasetOptions& options,
+                      const DatasetProgress& progress) {
   options.validate();
-  if (videos.empty()) throw Error(ErrorCode::kUsage, "no video given");
-  for (const std::string& v : videos) io::probe_video(v);  // every input is checked before minutes of work
+  if (!data.frames.empty() && data.crop_size != options.crop_size)
+    throw Error(ErrorCode::kUsage, "crop size " + std::to_string(options.crop_size) + " added to a dataset of " +
+                                       std::to_string(data.crop_size));
+  data.crop_size = options.crop_size;
+  std::optional<pose::VideoMatting> matting;  // a fresh recurrent state per video
+  if (options.mask == MaskSource::kRvm)
+    matting.emplace(std::make_shared<const pose::GraphModel>(pose::load_pose_model(
+        options.models_dir.empty() ? pose::default_models_dir() : options.models_dir, "rvm")));
+  add_video(data, track, options, matting ? &*matting : nullptr, progress);
+}
+
+PersonDataset build_person_dataset(const std::vector<pose::VideoTrack>& tracks, const DatasetOptions& options,
+                                   const DatasetProgress& progress) {
+  if (tracks.empty()) throw Error(ErrorCode::kUsage, "no video given");
   PersonDataset data;
   data.crop_size = options.crop_size;
-  for (const std::string& v : videos) add_video(data, v, options, models, tracker, progress);
+  for (const pose::VideoTrack& v : tracks) add_person_video(data, v, options, progress);
   return data;
 }
 

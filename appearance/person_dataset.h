@@ -15,7 +15,7 @@
 //   person int32 [N], frame int64 [N], pts_s float64 [N], held_out bool [N]
 //   videos <U [V], video_size int32 [V, 2] (w, h), fps float64 [V], crop_size int32, format <U
 //
-//   PersonDataset d = build_person_dataset({"a.mp4"}, {}, models, progress);
+//   PersonDataset d = build_person_dataset({pose::track_video("a.mp4", masks_on)}, {}, progress);
 //   save_person_dataset(d, "person.npz");
 #pragma once
 
@@ -33,8 +33,7 @@
 #include "appearance/stickman.h"
 
 namespace reenact::pose {
-struct PoseModels;
-struct TrackerOptions;
+struct VideoTrack;
 }  // namespace reenact::pose
 
 namespace reenact::appearance {
@@ -79,20 +78,21 @@ struct DatasetOptions {
   double held_out_fraction = 0.15; // last part of each video, by time
   double gap_s = 1.0;              // dropped before the held-out part
   int min_train_frames = 20;       // fewer usable frames in a video is an error (kInput)
-  int64_t max_frames = 0;          // per video, 0 = all
-  bool strict = false;             // a damaged video (truncated, corrupt packets) is Error(kInput)
   void validate() const;           // Error(kConfig)
 };
 
 struct DatasetProgress {
-  std::function<void(const std::string& video, int64_t done, int64_t total)> frame;
+  std::function<void(const std::string& video, int64_t done, int64_t total)> frame;  // frames decoded
 };
 
-// Runs the pose tracker (with segmentation) on each video. Error(kNoPerson) naming the video
-// when it has nobody in it; Error(kInput) when too few frames have a pose.
-PersonDataset build_person_dataset(const std::vector<std::string>& videos, const DatasetOptions& options,
-                                   std::shared_ptr<const pose::PoseModels> models,
-                                   const pose::TrackerOptions& tracker, const DatasetProgress& progress = {});
+// The crops of each video from its pose track with masks (pose::track_video, masks on), so the
+// data follows whatever landmark model and settings tracked it. Error(kNoPerson) naming the video
+// when it has nobody in it; Error(kInput) when too few frames have a pose, or a track has no masks.
+PersonDataset build_person_dataset(const std::vector<pose::VideoTrack>& tracks, const DatasetOptions& options,
+                                   const DatasetProgress& progress = {});
+// The same, one video at a time (a track with masks is large: many videos are tracked one by one).
+void add_person_video(PersonDataset& data, const pose::VideoTrack& track, const DatasetOptions& options,
+                      const DatasetProgress& progress = {});
 
 void save_person_dataset(const PersonDataset& data, const std::string& path);  // atomic; Error(kOutput)
 // Error(kInput) naming the file: missing, not a person dataset, inconsistent arrays.

@@ -5,6 +5,7 @@ add_library(reenact_io
   atomic_file.cpp
   data_dir.cpp
   file_lock.cpp
+  cache.cpp
   video_info.cpp
   video_reader.cpp
   video_writer.cpp

@@ -19,4 +19,8 @@ struct PoseConfig {
 
 PoseConfig read_pose_config(const std::string& yaml_path);
 
+// Every setting of `c` as one line of text: equal settings, equal text (whatever file or flags
+// they came from), so caches key on what was computed, not on how it was asked for.
+std::string settings_text(const PoseConfig& c);
+
 }  // namespace reenact::pose

@@ -108,7 +108,90 @@ io::NpzArchive track_to_npz(const PoseTrack& track) {
   npz.set("camera_up_residual_deg", NpyArray::scalar(track.camera.up_residual_deg));
   npz.set("camera_lean_deg", NpyArray::scalar(track.camera.lean_deg));
   npz.set("landmark_model", NpyArray::string(track.landmark_model));
+  // What a track read back needs to be the track written (the --json reports of `reenact pose`).
+  const FocalEstimate& e = track.camera.focal_estimate;
+  npz.set("camera_focal_estimate", NpyArray::doubles({double(e.determined), e.focal_px, e.low_px, e.high_px,
+                                                      e.path_tilt_range_deg}, {5}));
+  npz.set("camera_focal_note", NpyArray::string(e.note));
+  npz.set("camera_floor_vectors", NpyArray::scalar(track.camera.floor_vectors));
+  const SideReport& sr = track.sides;
+  std::vector<double> sides = {double(sr.swapped_frames), double(sr.swapped[0]), double(sr.swapped[1]),
+                               double(sr.swapped[2]), double(sr.depth_mirrored_frames)};
+  for (const SideContinuity* c : {&sr.model, &sr.output})
+    sides.insert(sides.end(), {double(c->pairs), double(c->jumps), double(c->depth_flips), c->mean_motion, c->mean_mirrored});
+  npz.set("sides_report", NpyArray::doubles(sides, {15}));
   return npz;
+}
+
+PoseTrack track_from_npz(const io::NpzArchive& npz) {
+  PoseTrack track;
+  const std::string& file = npz.path();
+  track.body = from_npz(npz);
+  const int64_t T = track.body.frames;
+  const std::vector<float> image = npz.get("landmarks_image").to_floats(), world = npz.get("landmarks_world").to_floats();
+  const std::vector<float> roi = npz.get("roi").to_floats(), scores = npz.get("scores").to_floats();
+  const std::vector<double> pts = npz.get("pts_s").to_doubles();
+  const std::vector<int64_t> swapped = npz.get("sides_swapped").to_ints();
+  if (static_cast<int64_t>(image.size()) != T * 165 || static_cast<int64_t>(world.size()) != T * 99 ||
+      static_cast<int64_t>(roi.size()) != T * 4 || static_cast<int64_t>(scores.size()) != T * 2 ||
+      static_cast<int64_t>(pts.size()) != T || static_cast<int64_t>(swapped.size()) != T)
+    throw Error(ErrorCode::kInput, "pose track '" + file + "': its per-frame arrays do not match its " +
+                                       std::to_string(T) + " frames");
+  track.frames.resize(static_cast<size_t>(T));
+  for (int64_t t = 0; t < T; ++t) {
+    FramePose& f = track.frames[t];
+    f.index = t;
+    f.pts_s = pts[t];
+    f.sides_swapped = static_cast<unsigned>(swapped[t]) & 7u;
+    f.depth_mirrored = (swapped[t] & 8) != 0;
+    f.found = track.body.is_valid(t);
+    if (!f.found) continue;
+    for (int j = 0; j < 33; ++j) {
+      const float* p = image.data() + (t * 33 + j) * 5;
+      Landmark& l = f.landmarks.body[j];
+      l.image_px = {p[0], p[1], p[2]}, l.visibility = p[3], l.presence = p[4];
+      f.landmarks.world_m[j] = {world[(t * 33 + j) * 3], world[(t * 33 + j) * 3 + 1], world[(t * 33 + j) * 3 + 2]};
+    }
+    f.raw = f.landmarks;
+    f.roi.centre_px = {roi[t * 4], roi[t * 4 + 1]}, f.roi.side_px = roi[t * 4 + 2], f.roi.rotation_rad = roi[t * 4 + 3];
+    f.detection_score = scores[t * 2], f.pose_score = scores[t * 2 + 1];
+  }
+  LiftedCamera& c = track.camera;
+  const std::vector<int64_t> size = npz.get("image_size").to_ints();
+  const std::vector<double> principal = npz.get("camera_principal_px").to_doubles(),
+                            up = npz.get("camera_up_from_camera").to_doubles();
+  if (size.size() != 2 || principal.size() != 2 || up.size() != 9)
+    throw Error(ErrorCode::kInput, "pose track '" + file + "': malformed camera arrays");
+  c.width = static_cast<int>(size[0]), c.height = static_cast<int>(size[1]);
+  c.focal_px = npz.get("camera_focal_px").to_scalar();
+  c.principal_px = {principal[0], principal[1]};
+  for (int i = 0; i < 9; ++i) c.up_from_camera(i / 3, i % 3) = up[i];
+  c.focal_source = npz.get("camera_focal_source").to_strings().at(0);
+  c.up_source = npz.get("camera_up_source").to_strings().at(0);
+  c.up_residual_deg = npz.get("camera_up_residual_deg").to_scalar();
+  c.lean_deg = npz.get("camera_lean_deg").to_scalar();
+  track.landmark_model = npz.get("landmark_model").to_strings().at(0);
+  if (npz.has("camera_focal_estimate")) {  // tracks written before these were kept lack them
+    const std::vector<double> e = npz.get("camera_focal_estimate").to_doubles();
+    if (e.size() == 5)
+      c.focal_estimate = {e[0] != 0, e[1], e[2], e[3], e[4], npz.get("camera_focal_note").to_strings().at(0)};
+    c.floor_vectors = static_cast<int>(npz.get("camera_floor_vectors").to_scalar());
+  }
+  if (npz.has("sides_report")) {
+    const std::vector<double> s = npz.get("sides_report").to_doubles();
+    if (s.size() == 15) {
+      SideReport& r = track.sides;
+      r.swapped_frames = int64_t(s[0]), r.swapped[0] = int64_t(s[1]), r.swapped[1] = int64_t(s[2]);
+      r.swapped[2] = int64_t(s[3]), r.depth_mirrored_frames = int64_t(s[4]);
+      int k = 5;
+      for (SideContinuity* x : {&r.model, &r.output}) {
+        x->pairs = int64_t(s[k]), x->jumps = int64_t(s[k + 1]), x->depth_flips = int64_t(s[k + 2]);
+        x->mean_motion = s[k + 3], x->mean_mirrored = s[k + 4];
+        k += 5;
+      }
+    }
+  }
+  return track;
 }
 
 void save_pose_track(const PoseTrack& track, const std::string& path) { track_to_npz(track).write(path); }

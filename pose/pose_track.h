@@ -46,6 +46,9 @@ struct PoseTrack {
 PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, double fps, const std::string& source,
                          const PoseConfig& config);
 io::NpzArchive track_to_npz(const PoseTrack& track);
+// The track track_to_npz wrote (landmarks, scores, camera, body; not the tracker's raw landmarks
+// or masks). Error(kInput) naming the file when arrays are missing or do not match.
+PoseTrack track_from_npz(const io::NpzArchive& npz);
 void save_pose_track(const PoseTrack& track, const std::string& path);
 
 }  // namespace reenact::pose

@@ -3,7 +3,7 @@
 #include <filesystem>
 
 #include "pipeline/batch/batch_jobs.h"
-#include "pipeline/transfer/tracked_video.h"
+#include "io/cache.h"
 
 namespace reenact::pipeline {
 
@@ -11,8 +11,8 @@ std::string settings_hash(const BatchJob& job) {
   std::string text = "reenact-batch-1";
   for (const std::string& a : job.args) text += '\0' + a;
   for (const std::string& f : job.inputs)
-    text += '\0' + (std::filesystem::is_regular_file(f) ? file_hash(f) : std::string("missing"));
-  return text_hash(text);
+    text += '\0' + (std::filesystem::is_regular_file(f) ? io::file_hash(f) : std::string("missing"));
+  return io::text_hash(text);
 }
 
 }  // namespace reenact::pipeline

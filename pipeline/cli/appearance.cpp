@@ -10,15 +10,18 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <optional>
 
 #include "appearance/person_dataset.h"
 #include "io/error.h"
+#include "io/video_reader.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/process_settings.h"
 #include "pipeline/interrupt.h"
 #include "pipeline/progress.h"
 #include "pose/pose_config.h"
 #include "pose/pose_models.h"
+#include "pose/video_track.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -32,7 +35,7 @@ struct DatasetCliOptions {
   double held_out = 0.15, gap_s = 1.0, margin = 1.3;
   int64_t max_frames = 0;
   bool strict = false;
-  bool json = false;
+  bool json = false, no_cache = false;
 };
 
 // Videos given one by one or as folders (their video files, sorted by name).
@@ -68,30 +71,44 @@ int run_dataset(const DatasetCliOptions& o, const GlobalOptions& global) {
   d.held_out_fraction = o.held_out;
   d.gap_s = o.gap_s;
   d.crop.margin = o.margin;
-  d.max_frames = o.max_frames;
-  d.strict = o.strict;
   d.mask = appearance::parse_mask_source(o.mask);
   d.models_dir = o.models_dir;
   d.validate();
-  const pose::PoseConfig config = o.config.empty() ? pose::PoseConfig{} : pose::read_pose_config(o.config);
+  for (const std::string& v : videos) io::probe_video(v);  // every input is checked before minutes of work
+  pose::TrackOptions track;
+  track.config = o.config.empty() ? pose::PoseConfig{} : pose::read_pose_config(o.config);
+  track.landmark_model = o.model;
+  track.models_dir = o.models_dir;
+  track.masks = true;
+  track.max_frames = o.max_frames;
+  track.use_cache = !o.no_cache;
+  track.strict = o.strict;
   fit_threads_to_load();
-  const auto models = pose::PoseModels::load(o.models_dir.empty() ? pose::default_models_dir() : o.models_dir,
-                                             pose::parse_landmark_model(o.model));
-  std::unique_ptr<ProgressBar> bar;
-  std::string current;
-  appearance::DatasetProgress progress;
   install_interrupt_handler();  // polled at every frame; the dataset is written only at the end
-  progress.frame = [&](const std::string& video, int64_t done, int64_t total) {
-    throw_if_interrupted();
-    if (video != current) {
-      if (bar) bar->finish();
-      current = video;
-      bar = std::make_unique<ProgressBar>(fs::path(video).filename().string(), total, progress_wanted(global.quiet));
-    }
-    bar->update(done);
-  };
-  const appearance::PersonDataset data = appearance::build_person_dataset(videos, d, models, config.tracker, progress);
-  if (bar) bar->finish();
+  appearance::PersonDataset data;
+  data.crop_size = d.crop_size;
+  for (const std::string& video : videos) {
+    const std::string name = fs::path(video).filename().string();
+    std::optional<ProgressBar> bar;
+    pose::TrackCallbacks cb;
+    cb.progress = [&](int64_t done, int64_t total) {
+      throw_if_interrupted();
+      if (!bar) bar.emplace("pose " + name, total, progress_wanted(global.quiet));
+      bar->update(done);
+    };
+    cb.waiting = [](const std::string&, double) { throw_if_interrupted(); };
+    const pose::VideoTrack t = pose::track_video(video, track, cb);
+    if (bar) bar->finish();
+    bar.reset();
+    appearance::DatasetProgress progress;
+    progress.frame = [&](const std::string&, int64_t done, int64_t total) {
+      throw_if_interrupted();
+      if (!bar) bar.emplace("crops " + name, total, progress_wanted(global.quiet));
+      bar->update(done);
+    };
+    appearance::add_person_video(data, t, d, progress);
+    if (bar) bar->finish();
+  }
   appearance::save_person_dataset(data, o.out);
   nlohmann::json summary = {{"output", o.out}, {"crop_size", data.crop_size}, {"videos", nlohmann::json::array()}};
   for (size_t v = 0; v < data.videos.size(); ++v)
@@ -128,6 +145,7 @@ void add_appearance(CLI::App& app, const GlobalOptions& global, Run& run) {
                                      "error (exit 3) instead of a warning");
   d->add_option("--models", o->models_dir, "Folder of the pose models (default: models/human-models/models)");
   d->add_flag("--json", o->json, "Print a JSON summary");
+  d->add_flag("--no-cache", o->no_cache, "Neither read nor write the track cache ($XDG_CACHE_HOME/reenact/tracks)");
   d->footer("Example:\n  reenact appearance dataset ../shared/data/videos/romp_sample_video2_aerobics.mp4 --size 128 -o aerobics.npz");
   d->callback([o, &global, &run] { run = [o, &global] { return run_dataset(*o, global); }; });
   add_appearance_render(*a, global, run);

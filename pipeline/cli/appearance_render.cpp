@@ -28,6 +28,7 @@
 #include "pipeline/progress.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/tracker.h"
+#include "pose/video_track.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -110,32 +111,39 @@ struct Reference {
   int64_t frame = 0;
 };
 
-// The appearance: the given frame, or the first with a confident whole-body pose.
+// The appearance: the given frame, or the first with a confident whole-body pose, from the
+// video's pose track (pose/video_track.h, cached).
 Reference find_reference(const std::string& video, int64_t frame, int size, const std::string& models_dir) {
-  io::VideoReader reader(video);
-  const auto models = pose::PoseModels::load(models_dir.empty() ? pose::default_models_dir() : models_dir,
-                                             pose::LandmarkModelKind::kFull);
-  pose::TrackerOptions t;
-  t.segmentation = false;
-  pose::PoseTracker tracker(t, models);
-  for (io::Frame f; reader.read(f);) {
-    if (frame >= 0 && f.index < frame) continue;
-    const pose::FramePose p = tracker.process(f);
+  pose::TrackOptions options;
+  options.models_dir = models_dir;
+  const pose::VideoTrack v = pose::track_video(video, options);
+  auto keypoints = [&](int64_t t) {
     std::array<Eigen::Vector2f, 33> px;
     std::array<float, 33> vis;
-    for (int j = 0; j < 33; ++j) px[j] = p.landmarks.body[j].image_px.head<2>(), vis[j] = p.landmarks.body[j].visibility;
-    BodyKeypoints kp{pose::h36m_from_blazepose(px), pose::h36m_visibility_from_blazepose(vis)};
-    const bool confident = p.found && *std::min_element(kp.visibility.begin(), kp.visibility.end()) > 0.5f;
-    if (frame >= 0 && !p.found)
-      throw Error(ErrorCode::kNoPerson, "no person found on frame " + std::to_string(frame) + " of '" + video + "'");
-    if (frame >= 0 || confident) {
-      const appearance::CropBox box = appearance::crop_box_for(kp, {});
-      return {appearance::crop_image(f.bgr, box, size), appearance::to_crop(kp, box, size), f.index};
-    }
+    const pose::PoseLandmarks& l = v.track.frames[t].landmarks;
+    for (int j = 0; j < 33; ++j) px[j] = l.body[j].image_px.head<2>(), vis[j] = l.body[j].visibility;
+    return BodyKeypoints{pose::h36m_from_blazepose(px), pose::h36m_visibility_from_blazepose(vis)};
+  };
+  if (frame >= v.frames()) throw Error(ErrorCode::kNoPerson, "'" + video + "' has no frame " + std::to_string(frame));
+  if (frame >= 0 && !v.track.frames[frame].found)
+    throw Error(ErrorCode::kNoPerson, "no person found on frame " + std::to_string(frame) + " of '" + video + "'");
+  int64_t chosen = frame;
+  for (int64_t t = 0; chosen < 0 && t < v.frames(); ++t) {
+    if (!v.track.frames[t].found) continue;
+    const BodyKeypoints kp = keypoints(t);
+    if (*std::min_element(kp.visibility.begin(), kp.visibility.end()) > 0.5f) chosen = t;
   }
-  throw Error(ErrorCode::kNoPerson, frame >= 0 ? "'" + video + "' has no frame " + std::to_string(frame)
-                                               : "no frame of '" + video + "' shows a whole person confidently; "
-                                                 "pick one with --appearance VIDEO:FRAME");
+  if (chosen < 0)
+    throw Error(ErrorCode::kNoPerson, "no frame of '" + video + "' shows a whole person confidently; "
+                                      "pick one with --appearance VIDEO:FRAME");
+  io::VideoReader reader(video);
+  for (io::Frame f; reader.read(f);) {
+    if (f.index < chosen) continue;
+    const BodyKeypoints kp = keypoints(chosen);
+    const appearance::CropBox box = appearance::crop_box_for(kp, {});
+    return {appearance::crop_image(f.bgr, box, size), appearance::to_crop(kp, box, size), chosen};
+  }
+  throw Error(ErrorCode::kInput, "'" + video + "' ends before frame " + std::to_string(chosen));
 }
 
 cv::Mat over_grey(const appearance::RenderedCrop& r) {

@@ -26,6 +26,7 @@
 #include "pipeline/progress.h"
 #include "pose/pose_config.h"
 #include "pose/pose_track.h"
+#include "pose/video_track.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -33,7 +34,7 @@ namespace {
 struct PoseCliOptions {
   std::string video, out, overlay, model = "full", models_dir, person = "largest", config;
   bool strict = false;  // a damaged video (truncated, corrupt packets) is an input error
-  bool json = false, no_smoothing = false, no_segmentation = false, no_refine = false;
+  bool json = false, no_smoothing = false, no_segmentation = false, no_refine = false, no_cache = false;
   double focal_px = 0, fov_deg = 0;  // 0 = from the config (default 60 deg)
   int tiles_px = 0;
   int64_t max_frames = 0;
@@ -44,8 +45,6 @@ pose::PoseConfig pose_config(const PoseCliOptions& o) {
   pose::PoseConfig c = o.config.empty() ? pose::PoseConfig{} : pose::read_pose_config(o.config);
   pose::TrackerOptions& t = c.tracker;
   if (o.no_smoothing) t.smoothing = false;
-  if (o.no_segmentation) t.segmentation = false;
-  if (!o.overlay.empty()) t.segmentation = true;  // the overlay draws the mask
   if (o.no_refine) t.refine_with_heatmap = false;
   if (o.tiles_px > 0) t.tile_px = o.tiles_px;
   if (o.focal_px > 0) c.lifting.focal_px = o.focal_px;
@@ -132,79 +131,58 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   check_output_folder(o.out);
   check_not_an_input(o.out, {o.video, o.config});
   check_not_an_input(o.overlay, {o.video});
-  io::VideoReader reader(o.video);  // inputs are checked before the models load
-  const io::VideoInfo& info = reader.info();
-  pose::PoseConfig config = pose_config(o);
-  config.lifting.metadata_focal_px = info.metadata_focal_px();
+  const io::VideoInfo info = io::probe_video(o.video);  // inputs are checked before the models load
+  pose::TrackOptions options;
+  options.config = pose_config(o);
+  options.landmark_model = o.model;
+  options.models_dir = o.models_dir;
+  options.masks = !o.overlay.empty() && !o.no_segmentation;  // the overlay draws the mask
+  options.max_frames = o.max_frames;
+  options.use_cache = !o.no_cache;
+  options.strict = o.strict;
   fit_threads_to_load();
-  const auto models = pose::PoseModels::load(o.models_dir.empty() ? pose::default_models_dir() : o.models_dir,
-                                             pose::parse_landmark_model(o.model));
-  pose::PoseTracker tracker(config.tracker, models);
   install_interrupt_handler();  // polled at every frame: the overlay's .part is removed, nothing is written
-  std::optional<io::VideoWriter> overlay;
+  const int64_t total = o.max_frames > 0 ? std::min(o.max_frames, info.frame_count) : info.frame_count;
+  const auto t0 = std::chrono::steady_clock::now();
+  pose::VideoTrack v;
+  {
+    ProgressBar bar("pose", total, progress_wanted(global.quiet));
+    pose::TrackCallbacks cb;
+    cb.progress = [&bar](int64_t done, int64_t) {
+      throw_if_interrupted();
+      bar.update(done);
+    };
+    cb.waiting = [](const std::string&, double) { throw_if_interrupted(); };
+    v = pose::track_video(o.video, options, cb);
+    bar.finish();
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const io::ReadIntegrity& integrity = v.integrity;
+  pose::PoseTrack& track = v.track;
   if (!o.overlay.empty()) {
     io::WriterOptions w;
     w.fps = info.fps;
     w.preset = "veryfast";
-    overlay.emplace(o.overlay, reader.frame_width(), reader.frame_height(), w);
-  }
-  const int64_t total = o.max_frames > 0 ? std::min(o.max_frames, info.frame_count) : info.frame_count;
-  ProgressBar bar("pose", total, progress_wanted(global.quiet));
-  std::vector<pose::FramePose> frames;
-  const auto t0 = std::chrono::steady_clock::now();
-  std::vector<std::vector<uchar>> overlay_masks;  // PNG: the overlay is drawn after the whole-track side decision
-  for (io::Frame f; (o.max_frames == 0 || reader.frames_read() < o.max_frames) && reader.read(f);) {
-    throw_if_interrupted();
-    pose::FramePose p = tracker.process(f);
-    if (overlay) {
-      overlay_masks.emplace_back();
-      if (!p.mask.empty()) cv::imencode(".png", p.mask, overlay_masks.back());
-    }
-    p.mask.release();
-    frames.push_back(std::move(p));
-    bar.update(static_cast<int64_t>(frames.size()));
-  }
-  bar.finish();
-  const io::ReadIntegrity integrity = reader.integrity();
-  if (o.strict && integrity.damaged())
-    throw Error(ErrorCode::kInput, "'" + o.video + "': " + integrity.describe() +
-                                       "; nothing written (without --strict the frames that decode are used)");
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  // The sequence's rate: the stream's, unless the timestamps say otherwise (variable frame rate:
-  // then their mean rate, so that the motion keeps its speed).
-  double fps = info.fps.value();
-  if (frames.size() > 1) {
-    const double span_s = frames.back().pts_s - frames.front().pts_s;
-    const double mean_fps = (frames.size() - 1) / span_s;
-    if (span_s > 0 && std::abs(mean_fps - fps) > 0.01 * fps) {
-      spdlog::warn("'{}': variable frame rate ({:.2f} fps on average, {:.2f} stated); the pose sequence uses "
-                   "the average, the pts_s array keeps every frame's time", o.video, mean_fps, fps);
-      fps = mean_fps;
-    }
-  }
-  pose::PoseTrack track = pose::assemble_track(std::move(frames), reader.frame_width(), reader.frame_height(), fps,
-                                               o.video, config);
-  track.landmark_model = std::string("blazepose-") + o.model;
-  if (overlay) {
+    io::VideoWriter overlay(o.overlay, v.width, v.height, w);
     io::VideoReader again(o.video);
     ProgressBar overlay_bar("overlay", n_frames(track), progress_wanted(global.quiet));
     io::Frame f;
     for (size_t t = 0; t < track.frames.size() && again.read(f); ++t) {
       throw_if_interrupted();
       pose::FramePose& p = track.frames[t];
-      if (!overlay_masks[t].empty()) p.mask = cv::imdecode(overlay_masks[t], cv::IMREAD_GRAYSCALE);
-      overlay->write(draw_pose_overlay(f.bgr, p));
+      p.mask = v.full_mask(static_cast<int64_t>(t));
+      overlay.write(draw_pose_overlay(f.bgr, p));
       p.mask.release();
       overlay_bar.update(static_cast<int64_t>(t + 1));
     }
     overlay_bar.finish();
+    overlay.close();
   }
   save_pose_track(track, o.out);
-  if (overlay) overlay->close();
   const int64_t n = static_cast<int64_t>(track.frames.size());
   const nlohmann::json summary = {{"video", o.video}, {"output", o.out}, {"frames", n}, {"frames_with_pose", track.found()},
                                   {"pose_fraction", static_cast<double>(track.found()) / std::max<int64_t>(n, 1)},
-                                  {"fps_processed", n / seconds}, {"seconds", seconds},
+                                  {"fps_processed", n / seconds}, {"seconds", seconds}, {"from_cache", v.from_cache},
                                   {"bone_length_cv", mean_bone_cv(track.body)}, {"focal_px", track.camera.focal_px},
                                   {"focal", focal_json(track.camera)},
                                   {"model", track.landmark_model},
@@ -250,7 +228,8 @@ void add_pose(CLI::App& app, const GlobalOptions& global, Run& run) {
   cmd->add_option("--tiles", o->tiles_px, "Also detect on square tiles of this many pixels when nobody is found "
                                           "on the whole frame (small people; slow)");
   cmd->add_flag("--no-smoothing", o->no_smoothing, "Switch off the One-Euro smoothing");
-  cmd->add_flag("--no-segmentation", o->no_segmentation, "Do not compute the person mask");
+  cmd->add_flag("--no-segmentation", o->no_segmentation, "Do not compute the person mask (the overlay draws none)");
+  cmd->add_flag("--no-cache", o->no_cache, "Neither read nor write the track cache ($XDG_CACHE_HOME/reenact/tracks)");
   cmd->add_flag("--no-refine", o->no_refine, "Do not refine landmarks with the heatmap");
   cmd->add_option("--max-frames", o->max_frames, "Stop after this many frames (0 = all)");
   cmd->add_option("--models", o->models_dir, "Folder of the pose models (default: models/human-models/models)");

@@ -149,16 +149,18 @@ int64_t start_frame(const std::string& at, const TrackedVideo& target) {
   return frame;
 }
 
+// The renderer of the target person: `given` (--appearance-model, loaded before the minutes of
+// work), else the shipped model fitted to the target along its track.
 std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o, const GlobalOptions& g,
+                                                     std::shared_ptr<appearance::AppearanceModel> given,
                                                      const TrackedVideo& target, int64_t at, Timings& timings, json& info) {
   const auto t0 = Clock::now();
-  std::shared_ptr<appearance::AppearanceModel> model;
-  if (!o.appearance_model.empty()) {
-    model = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.appearance_model));
+  std::shared_ptr<appearance::AppearanceModel> model = std::move(given);
+  if (model) {
     info = {{"model", o.appearance_model}, {"fitted", false}};
   } else {
     AppearanceFitRequest r;
-    r.video = target.video;
+    r.track = &target.pose;
     r.base_model = o.base_appearance_model.empty() ? appearance::default_appearance_model_path() : o.base_appearance_model;
     r.models_dir = o.models_dir;
     r.minutes = o.fit_minutes;
@@ -515,85 +517,68 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
   return s;
 }
 
-int run_transfer(const ReenactCliOptions& o, const GlobalOptions& g) {
+// `transfer` and `sample`: one path. They differ only in where the behavior comes from — the
+// source's, re-enacted from the target's posture (transfer), or drawn from the flow or prior (sample).
+int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool sampling) {
   install_interrupt_handler();  // this command polls for Ctrl-C at every frame
   const auto t0 = Clock::now();
   check_output(o.out);
   check_not_an_input(o.out, {o.source, o.target, o.appearance_model, o.behavior_model});
-  if (o.check_pose && o.side_by_side)
-    throw Error(ErrorCode::kUsage, "--check-pose measures the plain output; leave out --side-by-side");
-  if (!fs::is_regular_file(o.source)) throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
-  if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
-  behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
-  if (!o.appearance_model.empty()) (void)appearance::load_appearance_model(o.appearance_model);  // fail early
-  std::optional<DebugWriter> debug;
-  if (!o.debug.empty()) debug.emplace(o.debug);
-  audio_file(o);
-  fit_threads_to_load();
-  Timings timings;
-  Source source = load_source(o, g, timings);
-  const TrackedVideo target = track(o, g, o.target, "target", true, timings);
-  const int64_t at = start_frame(o.at, target);
-  spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
-
-  auto t1 = Clock::now();
-  const PoseSequence result = behavior::transfer(model, source.body, target.body, at);
-  const double fps_out = output_rate(o, o.target).value();
-  const json windows = behavior_windows(model, &source.body, result, fps_out);
-  const auto backdrop = std::make_shared<Backdrop>(target, at, fps_out);
-  std::vector<ProjectedMotion> motions{project_into(result, target, at, fps_out, backdrop.get())};
-  timings.add("behavior", t1);
-
-  json appearance_info;
-  RenderJob job{o, g, &source, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info), backdrop};
-  if (debug) debug->set_sizes(source.width, source.height, target.width, target.height);
-  const cv::Size size = render_and_encode(job, timings, debug);
-  json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
-  summary["source"] = source.info;
-  summary["windows"] = windows;
-  summary["appearance"] = appearance_info;
-  finish_run(o, g, summary, timings, motions, debug, t0);
-  return 0;
-}
-
-int run_sample(const ReenactCliOptions& o, const GlobalOptions& g) {
-  install_interrupt_handler();
-  const auto t0 = Clock::now();
-  check_output(o.out);
-  check_not_an_input(o.out, {o.target, o.appearance_model, o.behavior_model});
-  if (o.check_pose && (o.side_by_side || o.count > 1))
+  if (sampling && o.check_pose && (o.side_by_side || o.count > 1))
     throw Error(ErrorCode::kUsage, "--check-pose measures one plain sample; use -n 1 without --side-by-side");
+  if (!sampling && o.check_pose && o.side_by_side)
+    throw Error(ErrorCode::kUsage, "--check-pose measures the plain output; leave out --side-by-side");
+  if (!sampling && !fs::is_regular_file(o.source))
+    throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
   if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
   behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
-  if (o.from == "flow" && !model.has_flow())
+  if (sampling && o.from == "flow" && !model.has_flow())
     throw Error(ErrorCode::kModel, "'" + o.behavior_model + "' has no normalizing flow; use --from prior, or a model "
                                    "trained with 'reenact train flow'");
-  if (!o.appearance_model.empty()) (void)appearance::load_appearance_model(o.appearance_model);
+  std::shared_ptr<appearance::AppearanceModel> appearance_model;  // a bad file fails before minutes of work
+  if (!o.appearance_model.empty())
+    appearance_model = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.appearance_model));
   std::optional<DebugWriter> debug;
   if (!o.debug.empty()) debug.emplace(o.debug);
   audio_file(o);
   fit_threads_to_load();
   Timings timings;
+  std::optional<Source> source;
+  if (!sampling) source.emplace(load_source(o, g, timings));
   const TrackedVideo target = track(o, g, o.target, "target", true, timings);
   const int64_t at = start_frame(o.at, target);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
-  auto t1 = Clock::now();
-  const auto from = o.from == "prior" ? behavior::SampleFrom::kPrior : behavior::SampleFrom::kFlow;
-  const std::vector<PoseSequence> samples = behavior::sample(model, target.body, at, o.count, from, o.seed, o.windows);
+
+  const auto t1 = Clock::now();
+  std::vector<PoseSequence> results;
+  if (sampling)
+    results = behavior::sample(model, target.body, at, o.count,
+                               o.from == "prior" ? behavior::SampleFrom::kPrior : behavior::SampleFrom::kFlow, o.seed,
+                               o.windows);
+  else
+    results.push_back(behavior::transfer(model, source->body, target.body, at));
   const double fps_out = output_rate(o, o.target).value();
+  const json windows = behavior_windows(model, source ? &source->body : nullptr, results.front(), fps_out);
   const auto backdrop = std::make_shared<Backdrop>(target, at, fps_out);
   std::vector<ProjectedMotion> motions;
-  for (const PoseSequence& s : samples) motions.push_back(project_into(s, target, at, fps_out, backdrop.get()));
-  const json windows = behavior_windows(model, nullptr, samples.front(), fps_out);
+  for (const PoseSequence& r : results) motions.push_back(project_into(r, target, at, fps_out, backdrop.get()));
   timings.add("behavior", t1);
+
   json appearance_info;
-  RenderJob job{o, g, nullptr, target, at, motions, appearance_for(o, g, target, at, timings, appearance_info), backdrop};
-  if (debug) debug->set_sizes(target.width, target.height, target.width, target.height);
+  RenderJob job{o, g, source ? &*source : nullptr, target, at, motions,
+                appearance_for(o, g, std::move(appearance_model), target, at, timings, appearance_info), backdrop};
+  if (debug)
+    debug->set_sizes(source ? source->width : target.width, source ? source->height : target.height, target.width,
+                     target.height);
   const cv::Size size = render_and_encode(job, timings, debug);
   json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
-  summary["samples"] = o.count;
-  summary["from"] = o.from;
-  summary["seed"] = o.seed;
+  if (source) {
+    summary["source"] = source->info;
+  } else {
+    summary["samples"] = o.count;
+    summary["from"] = o.from;
+    summary["seed"] = o.seed;
+  }
   summary["windows"] = windows;
   summary["appearance"] = appearance_info;
   finish_run(o, g, summary, timings, motions, debug, t0);
@@ -664,7 +649,7 @@ void add_transfer(CLI::App& app, const GlobalOptions& global, Run& run) {
   t->footer("Examples:\n  reenact transfer dance.mp4 me.mp4 -o me_dancing.mp4 --side-by-side\n"
             "  reenact transfer ../shared/data/cmu_mocap/bvh_cgspeed/.../05_01.bvh me.mp4 -o me.mp4 --source-range 0:8\n"
             "  reenact transfer dance.mp4 me.mp4 -o out.mp4 --appearance-model me.pt --at 2.5s --debug dbg/");
-  t->callback([o, &global, &run] { run = [o, &global] { return run_transfer(*o, global); }; });
+  t->callback([o, &global, &run] { run = [o, &global] { return run_reenact(*o, global, false); }; });
 }
 
 void add_sample(CLI::App& app, const GlobalOptions& global, Run& run) {
@@ -679,7 +664,7 @@ void add_sample(CLI::App& app, const GlobalOptions& global, Run& run) {
   s->add_option("--windows", o->windows, "Chained 2 s windows per sample")->capture_default_str()->check(CLI::Range(1, 60));
   s->add_option("--seed", o->seed, "Random seed")->capture_default_str();
   s->footer("Example:\n  reenact sample me.mp4 -n 4 --windows 3 -o me_4_behaviors.mp4");
-  s->callback([o, &global, &run] { run = [o, &global] { return run_sample(*o, global); }; });
+  s->callback([o, &global, &run] { run = [o, &global] { return run_reenact(*o, global, true); }; });
 }
 
 }  // namespace reenact::pipeline

@@ -10,12 +10,11 @@
 
 #include "appearance/person_dataset.h"
 #include "appearance/trainer.h"
+#include "io/cache.h"
 #include "io/error.h"
 #include "io/file_lock.h"
 #include "pipeline/interrupt.h"
-#include "pipeline/transfer/tracked_video.h"
 #include "pose/pose_models.h"
-#include "pose/tracker.h"
 
 namespace reenact::pipeline {
 
@@ -24,9 +23,12 @@ namespace fs = std::filesystem;
 FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallbacks& cb) {
   const auto t0 = std::chrono::steady_clock::now();
   FittedAppearance out;
+  const pose::VideoTrack& track = *r.track;
+  const std::string& video = track.video;
   appearance::AppearanceModel model = appearance::load_appearance_model(r.base_model);
-  std::string key_text = file_hash(r.video) + "|" + file_hash(r.base_model) + "|fit-1|" + std::to_string(r.minutes);
-  const std::string key = text_hash(key_text);
+  // The crops follow the track, so its key (the video's content and the pose settings) is in the model's.
+  const std::string key = io::text_hash((track.key.empty() ? io::file_hash(video) : track.key) + "|" +
+                                        io::file_hash(r.base_model) + "|fit-2|" + std::to_string(r.minutes));
   // The finished model of this key, if one is in the cache.
   auto from_cache = [&](const char* how) {
     // open(), not stat(): on NFS an open revalidates what another machine wrote (close-to-open).
@@ -36,7 +38,7 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
       out.from_cache = true;
       out.how = how;
       out.steps = out.model.steps_trained;
-      spdlog::info("appearance model of '{}' from the cache ({}{})", r.video, out.path,
+      spdlog::info("appearance model of '{}' from the cache ({}{})", video, out.path,
                    out.how == std::string("waited") ? ", fitted by " + out.waited_for : "");
       return true;
     } catch (const Error& e) {
@@ -46,13 +48,13 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   };
   std::unique_ptr<io::FileLock> lock;  // held until the model is in the cache
   if (r.use_cache) {
-    out.path = (cache_dir("appearance") / (key + ".pt")).string();
+    out.path = (io::cache_dir("appearance") / (key + ".pt")).string();
     if (from_cache("cached")) return out;
     bool said = false;
     lock = std::make_unique<io::FileLock>(
-        out.path + ".lock", "fit of '" + r.video + "'", [&](const std::string& holder, double seconds) {
+        out.path + ".lock", "fit of '" + video + "'", [&](const std::string& holder, double seconds) {
           throw_if_interrupted();
-          if (!said) spdlog::info("waiting for the appearance fit of '{}' by another process ({})", r.video, holder);
+          if (!said) spdlog::info("waiting for the appearance fit of '{}' by another process ({})", video, holder);
           said = true;
           if (cb.waiting) cb.waiting(holder, seconds);
         });
@@ -70,16 +72,12 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   d.crop_size = model.resolution();
   d.held_out_fraction = 0.1;
   d.gap_s = 0.3;
-  const auto models = pose::PoseModels::load(r.models_dir.empty() ? pose::default_models_dir() : r.models_dir,
-                                             pose::LandmarkModelKind::kFull);
-  pose::TrackerOptions tracker;
-  tracker.segmentation = true;
   appearance::DatasetProgress progress;
   progress.frame = [&cb](const std::string&, int64_t done, int64_t total) {
     throw_if_interrupted();
     if (cb.dataset) cb.dataset(done, total);
   };
-  const appearance::PersonDataset data = appearance::build_person_dataset({r.video}, d, models, tracker, progress);
+  const appearance::PersonDataset data = appearance::build_person_dataset({track}, d, progress);
 
   appearance::TrainingOptions& t = model.options.training;
   t.steps = std::max(10, static_cast<int>(std::lround(r.minutes * 60 / r.seconds_per_step)));
@@ -87,9 +85,9 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   t.grid_every = 0;
   t.checkpoint_every = std::max(10, std::min(t.checkpoint_every, t.steps / 4));
   model.gamma_kl = model.options.objective.gamma_kl_init;
-  model.trained_on = {fs::path(r.video).filename().string()};
+  model.trained_on = {fs::path(video).filename().string()};
   model.options.validate();
-  spdlog::info("fitting the appearance model to '{}': {} crops, up to {} steps / {:.1f} min from '{}'", r.video,
+  spdlog::info("fitting the appearance model to '{}': {} crops, up to {} steps / {:.1f} min from '{}'", video,
                data.indices(false).size(), t.steps, r.minutes, r.base_model);
   appearance::TrainerSettings s;
   s.minutes = r.minutes;

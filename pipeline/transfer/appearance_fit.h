@@ -2,7 +2,8 @@
 // target video for a wall-time budget, cached by the video's and the base model's content, so the
 // second transfer onto the same target renders at once.
 //
-// Fine-tuning: a person dataset of the video at the model's resolution (10 % held out after a
+// Fine-tuning: a person dataset at the model's resolution, cropped along the target's own pose
+// track (the transfer's: same landmark model and settings, no second tracking pass) (10 % held out after a
 // 0.3 s gap, to report the fit), then the base model's training schedule shortened so that its
 // learning-rate decay ends with the budget (steps = budget / seconds_per_step), stopped by the
 // budget in any case. Cache: <cache>/appearance/<key>.pt, a checkpoint <key>.pt.ckpt while it runs
@@ -11,18 +12,19 @@
 // what the first one wrote (`how` = "waited"); a holder killed mid-fit frees the lock, and the next
 // process resumes from the checkpoint. Part files of a killed writer are removed, never read.
 //
-//   FittedAppearance f = fit_appearance({"target.mp4", default_appearance_model_path(), "", 10}, cb);
+//   FittedAppearance f = fit_appearance({&target.pose, default_appearance_model_path(), "", 10}, cb);
 #pragma once
 
 #include <functional>
 #include <string>
 
 #include "appearance/appearance_model.h"
+#include "pose/video_track.h"
 
 namespace reenact::pipeline {
 
 struct AppearanceFitRequest {
-  std::string video;
+  const pose::VideoTrack* track = nullptr;  // the target's, with masks
   std::string base_model;          // the model fine-tuned (the shipped default)
   std::string models_dir;          // pose models ("" = default)
   double minutes = 10;             // wall-time budget of the training
@@ -43,7 +45,7 @@ struct FittedAppearance {
 };
 
 struct FitCallbacks {
-  std::function<void(int64_t done, int64_t total)> dataset;  // frames tracked
+  std::function<void(int64_t done, int64_t total)> dataset;  // frames decoded for the crops
   std::function<void(int64_t step, int64_t total)> train;
   // About every 0.2 s while another process fits the same model: who, and for how long we waited.
   std::function<void(const std::string& holder, double seconds)> waiting;

@@ -13,6 +13,8 @@
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
+#include "io/video_reader.h"
+#include "pose/video_track.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -180,31 +182,40 @@ cv::Mat draw_skeleton(const cv::Mat& image, const BodyKeypoints& joints, const c
 
 PoseConsistency pose_consistency(const std::string& video, const std::vector<BodyKeypoints>& expected,
                                  const std::string& models_dir, const FrameProgress& progress) {
-  io::VideoReader reader(video);
-  const auto models = pose::PoseModels::load(models_dir.empty() ? pose::default_models_dir() : models_dir,
-                                             pose::LandmarkModelKind::kFull);
-  pose::TrackerOptions options;
-  options.segmentation = false;
-  pose::PoseTracker tracker(options, models);
+  // The output is new: tracked as any video is (the sides decided over the whole track), not cached.
+  pose::TrackOptions options;
+  options.models_dir = models_dir;
+  options.use_cache = false;
+  options.max_frames = static_cast<int64_t>(expected.size());
+  options.what = "output";
+  pose::TrackCallbacks cb;
+  cb.progress = [&progress](int64_t done, int64_t total) {
+    throw_if_interrupted();
+    if (progress) progress(done, total);
+  };
   PoseConsistency c;
+  pose::VideoTrack v;
+  try {
+    v = pose::track_video(video, options, cb);
+  } catch (const Error& e) {  // nobody found on any frame: a result, not an error
+    if (e.code() != ErrorCode::kNoPerson) throw;
+  }
   double err = 0, frozen = 0;
   int64_t found = 0;
-  for (io::Frame f; reader.read(f) && f.index < static_cast<int64_t>(expected.size());) {
-    throw_if_interrupted();
-    const pose::FramePose p = tracker.process(f);
-    ++c.frames;
-    const BodyKeypoints& e = expected[f.index];
+  c.frames = v.frames() > 0 ? v.frames() : io::probe_video(video).frame_count;
+  c.frames = std::min<int64_t>(c.frames, static_cast<int64_t>(expected.size()));
+  for (int64_t t = 0; t < c.frames; ++t) {
+    const BodyKeypoints& e = expected[t];
     const double unit = torso_px(e);
     frozen += mean_distance(expected.front(), e, unit);
-    if (p.found) {
+    if (t < v.frames() && v.track.frames[t].found) {
       std::array<Eigen::Vector2f, 33> px;
-      for (int j = 0; j < 33; ++j) px[j] = p.landmarks.body[j].image_px.head<2>();
+      for (int j = 0; j < 33; ++j) px[j] = v.track.frames[t].landmarks.body[j].image_px.head<2>();
       BodyKeypoints got;
       got.px = pose::h36m_from_blazepose(px);
       err += mean_distance(got, e, unit);
       ++found;
     }
-    if (progress) progress(c.frames, static_cast<int64_t>(expected.size()));
   }
   c.error = found > 0 ? err / found : std::nan("");
   c.frozen = c.frames > 0 ? frozen / c.frames : std::nan("");

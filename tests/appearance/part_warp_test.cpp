@@ -17,6 +17,7 @@
 #include "io/skeleton.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
+#include "pose/video_track.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::appearance {
@@ -101,11 +102,10 @@ const PersonDataset& real_person() {
   static const PersonDataset data = [] {
     DatasetOptions o;
     o.crop_size = 64;
-    o.max_frames = 90;  // 46 training frames: 15 % and a 1 s gap are held out
+    pose::TrackOptions t;
+    t.masks = true, t.max_frames = 90, t.use_cache = false;  // 46 training frames: 15 % and a 1 s gap are held out
     o.min_train_frames = 5;
-    return build_person_dataset({test::data_file("videos/romp_sample_video2_aerobics.mp4")}, o,
-                                pose::PoseModels::load(pose::default_models_dir(), pose::LandmarkModelKind::kFull),
-                                pose::TrackerOptions{});
+    return build_person_dataset({pose::track_video(test::data_file("videos/romp_sample_video2_aerobics.mp4"), t)}, o);
   }();
   return data;
 }

@@ -17,6 +17,7 @@
 #include "io/error.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
+#include "pose/video_track.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::appearance {
@@ -29,12 +30,12 @@ const PersonDataset& two_persons() {
   static const PersonDataset data = [] {
     DatasetOptions o;
     o.crop_size = kCrop;
-    o.max_frames = 60;
+    pose::TrackOptions t;
+    t.masks = true, t.max_frames = 60, t.use_cache = false;
     o.min_train_frames = 5;
-    return build_person_dataset({test::data_file("videos/ubc_fashion/91-3003CN5S.mp4"),
-                                 test::data_file("videos/ubc_fashion/91BjuE6irxS.mp4")},
-                                o, pose::PoseModels::load(pose::default_models_dir(), pose::LandmarkModelKind::kFull),
-                                pose::TrackerOptions{});
+    return build_person_dataset({pose::track_video(test::data_file("videos/ubc_fashion/91-3003CN5S.mp4"), t),
+                                 pose::track_video(test::data_file("videos/ubc_fashion/91BjuE6irxS.mp4"), t)},
+                                o);
   }();
   return data;
 }
