@@ -51,6 +51,7 @@ endif()
 set(REENACT_DEFAULT_TEST_DATA "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real test data")
 
 add_subdirectory(io)
+add_subdirectory(training)
 add_subdirectory(pose)
 add_subdirectory(behavior)
 add_subdirectory(appearance)

@@ -3,7 +3,7 @@
 add_library(reenact_appearance)
 target_include_directories(reenact_appearance PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_appearance
-  PUBLIC reenact_io reenact_pose ${TORCH_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen
+  PUBLIC reenact_io reenact_pose reenact_training ${TORCH_LIBRARIES} ${OpenCV_LIBS} Eigen3::Eigen
   PRIVATE spdlog::spdlog fmt::fmt yaml-cpp)
 # Options, stickman, part warp, crops, person datasets (appearance_options.h, stickman.h, part_warp.h,
 # person_crop.h, person_dataset.h).

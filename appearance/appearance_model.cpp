@@ -11,8 +11,8 @@
 
 #include "io/atomic_file.h"
 #include "io/data_dir.h"
-#include "io/allocation_limit.h"
-#include "io/error.h"
+#include "training/allocation_limit.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance {
 namespace {
@@ -118,7 +118,7 @@ AppearanceModel load_appearance_model(const std::string& path) {
   // The networks are built from the options the file states: at most what its weights can fill.
   const size_t file_bytes = std::filesystem::file_size(path);
   AppearanceModel m = [&] {
-    io::AllocationLimit cap(2 * file_bytes + (size_t{64} << 20));
+    training::AllocationLimit cap(2 * file_bytes + (size_t{64} << 20));
     return read_appearance_model(archive, path);
   }();
   m.eval();

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "io/config_reader.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance {
 namespace {

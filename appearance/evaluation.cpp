@@ -16,7 +16,7 @@
 #include "appearance/appearance_model.h"
 #include "appearance/detail/eval_common.h"
 #include "appearance/renderer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/pose_models.h"
 
 namespace reenact::appearance {

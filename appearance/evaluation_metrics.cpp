@@ -7,7 +7,7 @@
 #include <string>
 
 #include "appearance/evaluation.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance {
 namespace {

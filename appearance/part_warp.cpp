@@ -8,8 +8,8 @@
 #include <opencv2/imgproc.hpp>
 
 #include "appearance/appearance_model.h"
-#include "io/error.h"
-#include "io/skeleton.h"
+#include "io/core/error.h"
+#include "io/core/skeleton.h"
 
 namespace reenact::appearance {
 namespace {

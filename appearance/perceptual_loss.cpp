@@ -4,7 +4,7 @@
 
 #include <filesystem>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_model_torch.h"
 #include "pose/pose_models.h"
 

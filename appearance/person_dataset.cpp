@@ -8,9 +8,9 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/npz.h"
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/matting.h"
 #include "pose/pose_models.h"

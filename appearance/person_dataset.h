@@ -9,7 +9,7 @@
 //
 // File (.npz, numpy.load-able):
 //   images    uint8   [N, S, S, 3]  BGR crops          masks  uint8 [N, S, S] (255 = person)
-//   joints    float32 [N, 17, 3]    x, y crop px, visibility (H36M-17, io/skeleton.h order)
+//   joints    float32 [N, 17, 3]    x, y crop px, visibility (H36M-17, io/core/skeleton.h order)
 //   landmarks float32 [N, 33, 3]    x, y crop px, visibility (BlazePose order)
 //   boxes     float64 [N, 3]        cx, cy, side in the video's pixels
 //   person int32 [N], frame int64 [N], pts_s float64 [N], held_out bool [N]

@@ -6,7 +6,7 @@
 #include "appearance/appearance_model.h"
 #include "appearance/evaluation.h"
 #include "appearance/part_warp.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance {
 

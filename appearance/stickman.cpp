@@ -7,7 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/skeleton.h"
+#include "io/core/skeleton.h"
 
 namespace reenact::appearance {
 namespace {

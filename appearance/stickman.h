@@ -19,7 +19,7 @@
 
 namespace reenact::appearance {
 
-// The 17 H36M joints (io/skeleton.h order) in pixels of one image, with BlazePose's visibility.
+// The 17 H36M joints (io/core/skeleton.h order) in pixels of one image, with BlazePose's visibility.
 struct BodyKeypoints {
   std::array<Eigen::Vector2f, 17> px{};
   std::array<float, 17> visibility{};

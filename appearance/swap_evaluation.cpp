@@ -15,7 +15,7 @@
 #include "appearance/detail/eval_common.h"
 #include "appearance/evaluation.h"
 #include "appearance/renderer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/pose_models.h"
 
 namespace reenact::appearance {

@@ -15,7 +15,7 @@
 #include "appearance/look_loss.h"
 #include "appearance/part_warp.h"
 #include "appearance/perceptual_loss.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance {
 namespace {
@@ -283,7 +283,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
 
   const auto start = Clock::now();
   auto elapsed_s = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  const DataParallel& par = settings.parallel;
+  const training::DataParallel& par = settings.parallel;
   const bool main_process = par.is_main();
   if (t.batch < par.world)
     throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(t.batch) + " is less than the " +

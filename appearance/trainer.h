@@ -12,7 +12,7 @@
 //   4. dual step γ <- max(0, γ + η (KL − I_KL))
 // Deterministic: batch choice, augmentation, dropout and ε come from (seed, step), so a resumed
 // run continues exactly as an uninterrupted one.
-// Data-parallel (settings.parallel, io/data_parallel.h): every process draws the whole batch, its
+// Data-parallel (settings.parallel, training/data_parallel.h): every process draws the whole batch, its
 // augmentation and ε, and computes its slice; gradients (renderer and each regressor step), the
 // perceptual term's normalisers, the regressor clamp's decision, the logged numbers and the
 // --minutes stop are summed or decided over all processes, so W processes train the model one
@@ -31,7 +31,7 @@
 
 #include "appearance/appearance_model.h"
 #include "appearance/person_dataset.h"
-#include "io/data_parallel.h"
+#include "training/data_parallel.h"
 
 namespace reenact::appearance {
 
@@ -55,7 +55,7 @@ struct TrainerSettings {
   int64_t stop_after = 0;    // stop after this many steps of this sitting (tests of --resume)
   std::string models_dir;    // for the BlazePose perceptual network
   int record_every = 25;     // steps per StepRecord
-  DataParallel parallel;     // one process unless launched as several (pipeline/distributed.h)
+  training::DataParallel parallel;  // one process unless launched as several (training/distributed.h)
   std::function<bool()> stop_requested;  // polled before every step (Ctrl-C): stop, checkpoint kept
 };
 

@@ -4,7 +4,7 @@
 add_library(reenact_behavior)
 target_include_directories(reenact_behavior PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_behavior
-  PUBLIC reenact_io ${TORCH_LIBRARIES}
+  PUBLIC reenact_io reenact_training ${TORCH_LIBRARIES}
   PRIVATE spdlog::spdlog fmt::fmt yaml-cpp)
 # Options, networks, flow, model file, training (behavior/behavior_options.h, behavior_net.h, flow.h, behavior_model.h, trainer.h).
 target_sources(reenact_behavior PRIVATE behavior_options.cpp behavior_net.cpp flow.cpp behavior_model.cpp

@@ -9,9 +9,9 @@
 
 #include "io/atomic_file.h"
 #include "io/data_dir.h"
-#include "io/allocation_limit.h"
-#include "io/error.h"
-#include "io/motion_dataset.h"
+#include "training/allocation_limit.h"
+#include "io/core/error.h"
+#include "io/mocap/motion_dataset.h"
 
 namespace reenact::behavior {
 namespace {
@@ -111,7 +111,7 @@ BehaviorModel read_behavior_entries(torch::serialize::InputArchive& a, const std
                                        ", this reenact reads version " + std::to_string(kVersion) + "; retrain it");
   BehaviorModel m;
   m.options = parse_behavior_options(read_value(a, "options", where).toStringRef(), where + ":options");
-  m.canonical = read_canonical_options(YAML::Load(read_value(a, "canonical", where).toStringRef()), where + ":canonical");
+  m.canonical = io::read_canonical_options(YAML::Load(read_value(a, "canonical", where).toStringRef()), where + ":canonical");
   m.dataset_config = read_value(a, "dataset_config", where).toStringRef();
   m.fps = read_value(a, "fps", where).toDouble();
   m.gamma_kl = read_value(a, "gamma_kl", where).toDouble();
@@ -189,7 +189,7 @@ BehaviorModel load_behavior_model(const std::string& path) {
   // The networks are built from the options the file states: at most what its weights can fill.
   const size_t file_bytes = std::filesystem::file_size(path);
   BehaviorModel m = [&] {
-    io::AllocationLimit cap(2 * file_bytes + (size_t{64} << 20));
+    training::AllocationLimit cap(2 * file_bytes + (size_t{64} << 20));
     return read_behavior_model(archive, path);
   }();
   m.eval();

@@ -16,7 +16,7 @@
 #include "behavior/behavior_net.h"
 #include "behavior/behavior_options.h"
 #include "behavior/flow.h"
-#include "io/motion.h"
+#include "io/core/motion.h"
 
 namespace reenact::behavior {
 

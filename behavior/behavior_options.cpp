@@ -5,7 +5,7 @@
 #include <sstream>
 
 #include "io/config_reader.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::behavior {
 namespace {

@@ -9,7 +9,7 @@
 
 #include "behavior/detail/eval_nets.h"
 #include "behavior/trainer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::behavior {
 namespace {
@@ -111,7 +111,7 @@ void EvaluationOptions::validate() const {
   need(sample_starts >= 1, "sample_starts must be >= 1");
 }
 
-EvaluationReport evaluate_behavior(BehaviorModel& m, const MotionDataset& data, const EvaluationOptions& o,
+EvaluationReport evaluate_behavior(BehaviorModel& m, const io::MotionDataset& data, const EvaluationOptions& o,
                                    const EvaluationProgress& progress) {
   o.validate();
   if (data.test_windows() < 2 || data.train_windows() < 2)

@@ -27,7 +27,7 @@
 #include <vector>
 
 #include "behavior/behavior_model.h"
-#include "io/motion_dataset.h"
+#include "io/mocap/motion_dataset.h"
 
 namespace reenact::behavior {
 
@@ -66,7 +66,7 @@ struct EvaluationReport {
 
 using EvaluationProgress = std::function<void(const std::string& stage, int done, int total)>;
 
-EvaluationReport evaluate_behavior(BehaviorModel& model, const MotionDataset& data, const EvaluationOptions& options,
+EvaluationReport evaluate_behavior(BehaviorModel& model, const io::MotionDataset& data, const EvaluationOptions& options,
                                    const EvaluationProgress& progress = {});
 
 std::string to_markdown(const EvaluationReport& report);

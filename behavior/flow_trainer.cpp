@@ -8,7 +8,7 @@
 
 #include "behavior/detail/training_state.h"
 #include "behavior/trainer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::behavior {
 namespace {
@@ -29,7 +29,7 @@ std::pair<torch::Tensor, torch::Tensor> posteriors(BehaviorModel& m, const torch
 
 }  // namespace
 
-void train_flow(BehaviorModel& m, const MotionDataset& data, const TrainerSettings& settings,
+void train_flow(BehaviorModel& m, const io::MotionDataset& data, const TrainerSettings& settings,
                 const TrainerCallbacks& callbacks, std::vector<EpochRecord>* history_out) {
   if (!m.options.objective.variational())
     throw Error(ErrorCode::kConfig, "objective.objective = cae: a deterministic autoencoder has no posterior to fit a flow to");

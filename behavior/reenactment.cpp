@@ -5,8 +5,8 @@
 
 #include <cmath>
 
-#include "io/error.h"
-#include "io/motion.h"
+#include "io/core/error.h"
+#include "io/core/motion.h"
 
 namespace reenact::behavior {
 namespace {

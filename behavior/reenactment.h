@@ -2,7 +2,7 @@
 // the behavior model's public API for the pipeline.
 //
 // Every window the model sees is put in the canonical frame of its first frame, as in training
-// (io/motion.h: pelvis above the origin, floor y = 0, facing +z, stature normalised), with the
+// (io/core/motion.h: pelvis above the origin, floor y = 0, facing +z, stature normalised), with the
 // floor and stature of its whole sequence. Model output is mapped back with the inverse transform
 // of the *start* posture, so a re-enactment begins exactly where the target stands, facing where it
 // faces, at its size.
@@ -29,7 +29,7 @@
 #include <vector>
 
 #include "behavior/behavior_model.h"
-#include "io/pose_sequence.h"
+#include "io/core/pose_sequence.h"
 
 namespace reenact::behavior {
 

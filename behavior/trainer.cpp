@@ -16,7 +16,7 @@
 
 #include "behavior/detail/train_step.h"
 #include "behavior/detail/training_state.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::behavior {
 namespace {
@@ -147,14 +147,14 @@ void set_lr(torch::optim::Adam& opt, double lr) {
 
 }  // namespace
 
-torch::Tensor dataset_windows(const MotionDataset& data, bool test) {
+torch::Tensor dataset_windows(const io::MotionDataset& data, bool test) {
   const std::vector<float>& w = test ? data.test : data.train;
   const int64_t n = test ? data.test_windows() : data.train_windows();
   if (n == 0) return torch::zeros({0, data.window, 51});
   return torch::from_blob(const_cast<float*>(w.data()), {n, data.window, 51}, torch::kFloat32).clone();
 }
 
-BehaviorModel train_behavior(const BehaviorOptions& options, const MotionDataset& data, const TrainerSettings& settings,
+BehaviorModel train_behavior(const BehaviorOptions& options, const io::MotionDataset& data, const TrainerSettings& settings,
                              const TrainerCallbacks& callbacks, std::vector<EpochRecord>* history_out) {
   options.validate();
   if (data.window != options.network.seq_len + 1)

@@ -21,8 +21,8 @@
 #include <vector>
 
 #include "behavior/behavior_model.h"
-#include "io/data_parallel.h"
-#include "io/motion_dataset.h"
+#include "training/data_parallel.h"
+#include "io/mocap/motion_dataset.h"
 
 namespace reenact::behavior {
 
@@ -45,8 +45,8 @@ struct EpochRecord {
 std::string csv_header(bool flow);
 std::string csv_row(const EpochRecord& r, bool flow);
 
-// Data-parallel training (io/data_parallel.h; pipeline/distributed.h makes one over c10d/Gloo).
-using reenact::DataParallel;
+// Data-parallel training (training/data_parallel.h; training/distributed.h makes one over c10d/Gloo).
+using training::DataParallel;
 
 struct TrainerSettings {
   std::string checkpoint;   // written after every epoch (by the main process only); "" = none
@@ -61,13 +61,13 @@ struct TrainerCallbacks {
 };
 
 // Windows of one split as a [N, window, 17·3] float tensor in metres (canonical frame).
-torch::Tensor dataset_windows(const MotionDataset& data, bool test);
+torch::Tensor dataset_windows(const io::MotionDataset& data, bool test);
 
-BehaviorModel train_behavior(const BehaviorOptions& options, const MotionDataset& data, const TrainerSettings& settings,
+BehaviorModel train_behavior(const BehaviorOptions& options, const io::MotionDataset& data, const TrainerSettings& settings,
                              const TrainerCallbacks& callbacks, std::vector<EpochRecord>* history = nullptr);
 
 // Trains model.flow (created fresh unless resuming) on the model's posteriors of data's training split.
-void train_flow(BehaviorModel& model, const MotionDataset& data, const TrainerSettings& settings,
+void train_flow(BehaviorModel& model, const io::MotionDataset& data, const TrainerSettings& settings,
                 const TrainerCallbacks& callbacks, std::vector<EpochRecord>* history = nullptr);
 
 }  // namespace reenact::behavior

@@ -41,8 +41,8 @@
 #include "appearance/appearance_options.h"
 #include "appearance/renderer.h"
 #include "appearance/vunet.h"
-#include "io/error.h"
-#include "pipeline/process_settings.h"
+#include "io/core/error.h"
+#include "pipeline/process/process_settings.h"
 
 namespace {
 

@@ -32,8 +32,8 @@
 #include "behavior/behavior_model.h"
 #include "behavior/detail/train_step.h"
 #include "behavior/reenactment.h"
-#include "io/motion.h"
-#include "io/motion_file.h"
+#include "io/core/motion.h"
+#include "io/mocap/motion_file.h"
 
 namespace {
 
@@ -190,7 +190,7 @@ PoseSequence first_frames(const PoseSequence& seq, int64_t n) {
 
 PoseSequence mocap_25hz(const fs::path& data, const std::string& clip) {
   const fs::path p = data / "cmu_mocap/asf_amc" / clip.substr(0, 2) / (clip + ".amc");
-  return resample(to_h36m(read_motion_file(p.string(), {}).front()), 25.0);
+  return resample(io::to_h36m(io::read_motion_file(p.string(), {}).front()), 25.0);
 }
 
 void bench_transfer(const Settings& s) {

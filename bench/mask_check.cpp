@@ -21,7 +21,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "pose/matting.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "io/motion_file.h"
+#include "io/mocap/motion_file.h"
 
 int main(int argc, char** argv) {
   using Clock = std::chrono::steady_clock;
@@ -26,9 +26,9 @@ int main(int argc, char** argv) {
     reenact::PoseSequence seq;
     for (int r = 0; r < repeats; ++r) {
       const auto t0 = Clock::now();
-      seq = reenact::read_motion_file(path, {})[0];
+      seq = reenact::io::read_motion_file(path, {})[0];
       const auto t1 = Clock::now();
-      const reenact::PoseSequence body = reenact::to_h36m(seq);
+      const reenact::PoseSequence body = reenact::io::to_h36m(seq);
       const auto t2 = Clock::now();
       read_ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
       map_ms.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());

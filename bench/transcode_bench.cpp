@@ -15,8 +15,8 @@
 #include <string>
 #include <vector>
 
-#include "io/video_reader.h"
-#include "io/video_writer.h"
+#include "io/video/video_reader.h"
+#include "io/video/video_writer.h"
 
 namespace {
 

@@ -13,7 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "io/npz.h"
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 
 using namespace reenact;
 

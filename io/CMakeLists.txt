@@ -1,33 +1,34 @@
-# reenact_io: shared vocabulary (Error, Skeleton, PoseSequence), video decode/encode on FFmpeg's
-# libav*, numpy .npz files, motion-capture readers.
+# reenact_io: the project's vocabulary (core/: Error, Skeleton, PoseSequence and motion maths),
+# files on disk (npz, atomic writes, locks, the cache, the data folder, YAML configs), video
+# decode/encode on FFmpeg's libav* (video/), motion-capture readers and datasets (mocap/).
 add_library(reenact_io
-  error.cpp
+  core/error.cpp
+  core/skeleton.cpp
+  core/pose_sequence.cpp
+  core/motion.cpp
   atomic_file.cpp
+  cache.cpp
+  config_reader.cpp
   data_dir.cpp
   file_lock.cpp
-  cache.cpp
-  video_info.cpp
-  video_reader.cpp
-  video_writer.cpp
-  detail/av_util.cpp
-  skeleton.cpp
-  pose_sequence.cpp
   npz.cpp
-  bvh.cpp
-  bvh_writer.cpp
-  rig_mapping.cpp
-  asf_amc.cpp
-  detail/asf_parser.cpp
-  deepmimic.cpp
-  motion.cpp
-  motion_file.cpp
-  config_reader.cpp
-  motion_dataset.cpp
-  motion_dataset_options.cpp
-  h36m.cpp
-  detail/pickle.cpp
-  detail/pickle_globals.cpp
-  detail/pickle_value.cpp
+  video/video_info.cpp
+  video/video_reader.cpp
+  video/video_writer.cpp
+  video/detail/av_util.cpp
+  mocap/bvh.cpp
+  mocap/bvh_writer.cpp
+  mocap/rig_mapping.cpp
+  mocap/asf_amc.cpp
+  mocap/detail/asf_parser.cpp
+  mocap/deepmimic.cpp
+  mocap/motion_file.cpp
+  mocap/motion_dataset.cpp
+  mocap/motion_dataset_options.cpp
+  mocap/h36m.cpp
+  mocap/detail/pickle.cpp
+  mocap/detail/pickle_globals.cpp
+  mocap/detail/pickle_value.cpp
 )
 target_include_directories(reenact_io PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(reenact_io

@@ -9,7 +9,7 @@
 #include <filesystem>
 #include <stdexcept>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/file_lock.h"
 
 namespace reenact::io {

@@ -1,7 +1,7 @@
 // Whole-file outputs written atomically (house rule 7): `write` fills a part file of its own
 // ("<path>.<pid>-<random>.part", io/file_lock.h), which is then renamed to `path`, so processes
 // writing the same file (a shared cache) never rename one another's parts; if anything throws, the part file is removed and Error(kOutput) names `path`.
-// For writers that take a file name (torch archives, libzip); plain bytes: pipeline/file_output.h.
+// For writers that take a file name (torch archives, libzip); plain bytes: pipeline/process/file_output.h.
 //
 //   io::write_atomically("model.pt", [&](const std::string& part) { archive.save_to(part); });
 #pragma once

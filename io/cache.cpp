@@ -6,7 +6,7 @@
 #include <fstream>
 #include <vector>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::io {
 namespace {

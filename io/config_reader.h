@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::io {
 

@@ -15,7 +15,7 @@
 #include <random>
 #include <thread>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::io {
 namespace {

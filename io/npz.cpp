@@ -15,7 +15,7 @@
 #include <regex>
 #include <sstream>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::io {
 namespace {

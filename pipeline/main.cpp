@@ -16,9 +16,9 @@ extern "C" {
 #include <opencv2/core/version.hpp>
 
 #include "io/data_dir.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/process_settings.h"
+#include "pipeline/process/process_settings.h"
 
 namespace {
 

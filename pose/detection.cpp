@@ -7,7 +7,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/anchors.h"
 
 namespace reenact::pose {

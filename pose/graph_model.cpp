@@ -2,7 +2,7 @@
 
 #include <ATen/ATen.h>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_plan.h"
 
 namespace reenact::pose {

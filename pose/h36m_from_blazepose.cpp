@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <initializer_list>
 
-#include "io/skeleton.h"
+#include "io/core/skeleton.h"
 
 namespace reenact::pose {
 namespace {

@@ -1,4 +1,4 @@
-// The 33 BlazePose landmarks → the 17 Human3.6M joints of io/skeleton.h (h36m::Joint order), for
+// The 33 BlazePose landmarks → the 17 Human3.6M joints of io/core/skeleton.h (h36m::Joint order), for
 // image points (px) and world points (metres) alike, and the COCO-17 subset of BlazePose that
 // MoveNet predicts. BlazePose's "left" is the person's left, as is ours: no side swap.
 //

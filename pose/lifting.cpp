@@ -6,7 +6,7 @@
 #include <cstdio>
 #include <random>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pose {
 namespace {

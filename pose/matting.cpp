@@ -9,7 +9,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_model_torch.h"
 
 namespace reenact::pose {

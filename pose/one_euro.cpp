@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "io/config_reader.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pose {
 namespace {

@@ -7,7 +7,7 @@
 #include <filesystem>
 
 #include "io/data_dir.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pose {
 

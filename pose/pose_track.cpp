@@ -1,6 +1,6 @@
 #include "pose/pose_track.h"
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/h36m_from_blazepose.h"
 
 namespace reenact::pose {

@@ -26,7 +26,7 @@
 #include <vector>
 
 #include "io/npz.h"
-#include "io/pose_sequence.h"
+#include "io/core/pose_sequence.h"
 #include "pose/pose_config.h"
 #include "pose/sides.h"
 

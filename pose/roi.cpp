@@ -5,7 +5,7 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pose {
 namespace {

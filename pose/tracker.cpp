@@ -5,7 +5,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/anchors.h"
 
 namespace reenact::pose {

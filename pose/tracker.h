@@ -22,7 +22,7 @@
 
 #include <opencv2/core/mat.hpp>
 
-#include "io/frame.h"
+#include "io/video/frame.h"
 #include "pose/detection.h"
 #include "pose/landmarks.h"
 #include "pose/one_euro.h"

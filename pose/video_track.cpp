@@ -11,10 +11,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "io/cache.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/file_lock.h"
 #include "io/npz.h"
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
 
@@ -216,10 +216,16 @@ VideoTrack track_video(const std::string& video, const TrackOptions& o, const Tr
   VideoTrack v = track_now(video, reader, o, cb);
   v.key = key;
   if (o.use_cache) {
-    if (o.masks) masks_to_npz(v).write(masks_path.string());  // first: the track's presence says the entry is whole
-    io::NpzArchive npz = track_to_npz(v.track);
-    npz.set("video_integrity", integrity_to_npz(v.integrity));  // for a --strict run from the cache
-    npz.write(npz_path.string());
+    try {  // the cache saves time, it is not the result: a full disk there must not fail the command
+      if (o.masks) masks_to_npz(v).write(masks_path.string());  // first: the track's presence says the entry is whole
+      io::NpzArchive npz = track_to_npz(v.track);
+      npz.set("video_integrity", integrity_to_npz(v.integrity));  // for a --strict run from the cache
+      npz.write(npz_path.string());
+    } catch (const Error& e) {
+      if (e.code() != ErrorCode::kOutput) throw;
+      spdlog::warn("the pose track of '{}' is not cached: {}", video, e.what());
+      v.key.clear();  // nothing derived from it is cached either
+    }
   }
   return v;
 }

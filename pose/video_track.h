@@ -29,8 +29,8 @@
 
 #include <opencv2/core/mat.hpp>
 
-#include "io/frame.h"
-#include "io/video_reader.h"
+#include "io/video/frame.h"
+#include "io/video/video_reader.h"
 #include "pose/pose_config.h"
 #include "pose/pose_track.h"
 

@@ -8,7 +8,7 @@
 #include "appearance/appearance_model.h"
 #include "appearance/part_warp.h"
 #include "appearance/stickman.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance::detail {
 namespace {

@@ -5,7 +5,7 @@
 
 #include <filesystem>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::behavior::detail {
 namespace {
@@ -94,10 +94,10 @@ void load_training_state(const std::string& path, TrainingState& state) {
   }
 }
 
-CanonicalOptions dataset_canonical_options(const MotionDataset& data) {
+CanonicalOptions dataset_canonical_options(const io::MotionDataset& data) {
   if (data.config_text.empty()) return {};
   const YAML::Node root = YAML::Load(data.config_text);
-  return root["canonical"] ? read_canonical_options(root["canonical"], "dataset config:canonical") : CanonicalOptions{};
+  return root["canonical"] ? io::read_canonical_options(root["canonical"], "dataset config:canonical") : CanonicalOptions{};
 }
 
 }  // namespace reenact::behavior::detail

@@ -11,7 +11,7 @@
 
 #include "behavior/behavior_model.h"
 #include "behavior/trainer.h"
-#include "io/motion_dataset.h"
+#include "io/mocap/motion_dataset.h"
 
 namespace reenact::behavior::detail {
 
@@ -27,6 +27,6 @@ void save_training_state(const std::string& path, const TrainingState& state);
 void load_training_state(const std::string& path, TrainingState& state);
 
 // The canonical-frame options the dataset was built with (from its stored config text).
-CanonicalOptions dataset_canonical_options(const MotionDataset& data);
+CanonicalOptions dataset_canonical_options(const io::MotionDataset& data);
 
 }  // namespace reenact::behavior::detail

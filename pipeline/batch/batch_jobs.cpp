@@ -7,7 +7,7 @@
 #include <set>
 #include <sstream>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pipeline {
 namespace {

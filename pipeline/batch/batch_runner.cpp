@@ -22,9 +22,9 @@
 #include <thread>
 
 #include "io/atomic_file.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/file_lock.h"
-#include "pipeline/interrupt.h"
+#include "pipeline/process/interrupt.h"
 
 namespace reenact::pipeline {
 namespace {

@@ -13,12 +13,12 @@
 #include <optional>
 
 #include "appearance/person_dataset.h"
-#include "io/error.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/process_settings.h"
-#include "pipeline/interrupt.h"
-#include "pipeline/progress.h"
+#include "pipeline/process/process_settings.h"
+#include "pipeline/process/interrupt.h"
+#include "pipeline/process/progress.h"
 #include "pose/pose_config.h"
 #include "pose/pose_models.h"
 #include "pose/video_track.h"

@@ -9,11 +9,11 @@
 #include <iostream>
 #include <memory>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pipeline/batch/batch_runner.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/interrupt.h"
-#include "pipeline/progress.h"
+#include "pipeline/process/interrupt.h"
+#include "pipeline/process/progress.h"
 
 namespace reenact::pipeline {
 namespace {

@@ -9,12 +9,12 @@
 #include <memory>
 
 #include "behavior/reenactment.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/npz.h"
 #include "pipeline/cli/bvh_options.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/file_output.h"
-#include "pipeline/skeleton_render.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/render/skeleton_render.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -23,7 +23,7 @@ struct BehaviorCliOptions {
   std::string model = behavior::default_model_path();
   std::string source, target, input, out, render;
   std::string bvh;  // also write the result as BVH here
-  BvhWriteOptions bvh_options;
+  io::BvhWriteOptions bvh_options;
   int count = 10;
   int windows = 1;
   std::string from = "flow";

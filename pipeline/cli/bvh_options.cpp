@@ -4,7 +4,7 @@
 
 namespace reenact::pipeline {
 
-void add_bvh_options(CLI::App* cmd, BvhWriteOptions& options) {
+void add_bvh_options(CLI::App* cmd, io::BvhWriteOptions& options) {
   // Not --unit: that already names the length unit of an input BVH.
   cmd->add_option("--bvh-unit", options.unit, "Length unit of a written BVH: cm or m")
       ->capture_default_str()
@@ -17,8 +17,8 @@ void add_bvh_options(CLI::App* cmd, BvhWriteOptions& options) {
       ->check(CLI::IsMember({"y", "z"}));
 }
 
-void write_bvh_logged(const PoseSequence& body, const std::string& path, const BvhWriteOptions& options) {
-  const BvhWriteReport r = write_bvh(body, path, options);
+void write_bvh_logged(const PoseSequence& body, const std::string& path, const io::BvhWriteOptions& options) {
+  const io::BvhWriteReport r = io::write_bvh(body, path, options);
   spdlog::info("wrote '{}': {} frames at {:g} fps, {}, {} up, rotations {}", path, r.frames, body.fps, options.unit,
                options.up, options.rotation_order);
   if (r.interpolated + r.held > 0)

@@ -5,14 +5,14 @@
 
 #include <string>
 
-#include "io/bvh_writer.h"
+#include "io/mocap/bvh_writer.h"
 
 namespace reenact::pipeline {
 
 // --bvh-unit, --rotation-order, --up.
-void add_bvh_options(CLI::App* cmd, BvhWriteOptions& options);
+void add_bvh_options(CLI::App* cmd, io::BvhWriteOptions& options);
 
 // write_bvh, then one log line with the frames and what was filled in.
-void write_bvh_logged(const PoseSequence& body, const std::string& path, const BvhWriteOptions& options);
+void write_bvh_logged(const PoseSequence& body, const std::string& path, const io::BvhWriteOptions& options);
 
 }  // namespace reenact::pipeline

@@ -7,9 +7,9 @@
 #include <iostream>
 #include <memory>
 
-#include "io/motion_dataset.h"
+#include "io/mocap/motion_dataset.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/progress.h"
+#include "pipeline/process/progress.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -22,25 +22,25 @@ struct DatasetCliOptions {
 };
 
 int run_build(const DatasetCliOptions& o, const GlobalOptions& global) {
-  DatasetOptions options = read_dataset_options(o.config);
+  io::DatasetOptions options = io::read_dataset_options(o.config);
   if (!o.data_root.empty()) options.data_root = o.data_root;
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("clips", 0, progress_wanted(global.quiet));
-  const MotionDataset data = build_dataset(options, [&](int64_t done, int64_t total) {
+  const io::MotionDataset data = io::build_dataset(options, [&](int64_t done, int64_t total) {
     bar.set_total(total);
     bar.update(done);
   });
   bar.finish();
-  save_dataset(data, o.out);
+  io::save_dataset(data, o.out);
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  std::cout << summary_table(data);
+  std::cout << io::summary_table(data);
   spdlog::info("wrote '{}': {} train / {} test windows of {} frames in {:.1f} s", o.out, data.train_windows(),
                data.test_windows(), data.window, s);
   return 0;
 }
 
 int run_info(const DatasetCliOptions& o) {
-  std::cout << summary_table(load_dataset(o.file));
+  std::cout << io::summary_table(io::load_dataset(o.file));
   return 0;
 }
 

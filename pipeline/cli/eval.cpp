@@ -14,11 +14,11 @@
 #include "appearance/appearance_model.h"
 #include "appearance/evaluation.h"
 #include "behavior/evaluation.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/dataset_input.h"
-#include "pipeline/file_output.h"
-#include "pipeline/progress.h"
+#include "pipeline/cli/dataset_input.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/progress.h"
 #include "pose/pose_models.h"
 
 namespace reenact::pipeline {
@@ -32,7 +32,7 @@ struct EvalCliOptions {
 
 int run_eval_behavior(const EvalCliOptions& o, const GlobalOptions& global) {
   behavior::BehaviorModel model = behavior::load_behavior_model(o.model);
-  const MotionDataset data = load_or_build_dataset(o.data, global.quiet);
+  const io::MotionDataset data = load_or_build_dataset(o.data, global.quiet);
   const auto t0 = std::chrono::steady_clock::now();
   ProgressBar bar("eval", 6, progress_wanted(global.quiet) && !o.json);
   const behavior::EvaluationReport r =

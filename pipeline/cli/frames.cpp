@@ -9,11 +9,11 @@
 #include <memory>
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/error.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/file_output.h"
-#include "pipeline/progress.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/progress.h"
 
 namespace reenact::pipeline {
 namespace {

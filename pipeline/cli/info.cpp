@@ -5,9 +5,9 @@
 #include <iostream>
 #include <memory>
 
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/progress.h"
+#include "pipeline/process/progress.h"
 
 namespace reenact::pipeline {
 namespace {

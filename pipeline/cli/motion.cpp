@@ -9,14 +9,14 @@
 #include <iostream>
 #include <memory>
 
-#include "io/error.h"
-#include "io/motion.h"
-#include "io/motion_file.h"
+#include "io/core/error.h"
+#include "io/core/motion.h"
+#include "io/mocap/motion_file.h"
 #include "pipeline/cli/bvh_options.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/file_output.h"
-#include "pipeline/progress.h"
-#include "pipeline/skeleton_render.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/progress.h"
+#include "pipeline/render/skeleton_render.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -26,13 +26,13 @@ namespace fs = std::filesystem;
 struct MotionOptions {
   std::string file;
   std::string out;
-  MotionReadOptions read;
+  io::MotionReadOptions read;
   double fps = 0;         // resample to this rate; 0 = keep
   bool raw = false;       // keep the rig's own joints instead of mapping to H36M-17
   bool json = false;
   std::string take;       // Human3.6M: "S1/Walking 1" (one of several sequences)
   RenderOptions render;
-  BvhWriteOptions bvh;    // output .bvh
+  io::BvhWriteOptions bvh;    // output .bvh
 };
 
 void add_read_options(CLI::App* cmd, MotionOptions& o) {
@@ -49,11 +49,11 @@ void add_read_options(CLI::App* cmd, MotionOptions& o) {
 
 // The sequences of the file, mapped to H36M-17 unless raw, resampled when asked, one take if given.
 std::vector<PoseSequence> load(const MotionOptions& o) {
-  std::vector<PoseSequence> all = read_motion_file(o.file, o.read);
+  std::vector<PoseSequence> all = io::read_motion_file(o.file, o.read);
   std::vector<PoseSequence> out;
   for (PoseSequence& s : all) {
     if (!o.take.empty() && s.source.find(":" + o.take) == std::string::npos) continue;
-    PoseSequence seq = o.raw ? std::move(s) : to_h36m(s, o.read.rig_mapping);
+    PoseSequence seq = o.raw ? std::move(s) : io::to_h36m(s, o.read.rig_mapping);
     out.push_back(o.fps > 0 ? resample(seq, o.fps) : std::move(seq));
   }
   if (out.empty()) throw Error(ErrorCode::kInput, "'" + o.file + "' has no sequence '" + o.take + "'");
@@ -74,9 +74,9 @@ nlohmann::json describe(const PoseSequence& rig, const PoseSequence& body) {
 
 int run_info(const MotionOptions& o) {
   nlohmann::json all = nlohmann::json::array();
-  for (const PoseSequence& rig : read_motion_file(o.file, o.read)) {
+  for (const PoseSequence& rig : io::read_motion_file(o.file, o.read)) {
     if (!o.take.empty() && rig.source.find(":" + o.take) == std::string::npos) continue;
-    const PoseSequence body = to_h36m(rig, o.read.rig_mapping);
+    const PoseSequence body = io::to_h36m(rig, o.read.rig_mapping);
     nlohmann::json j = describe(rig, body);
     std::string names;
     for (const auto& n : rig.skeleton.joints()) names += (names.empty() ? "" : " ") + n;

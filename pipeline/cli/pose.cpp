@@ -15,15 +15,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/error.h"
-#include "io/video_reader.h"
-#include "io/video_writer.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
+#include "io/video/video_writer.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/file_output.h"
-#include "pipeline/interrupt.h"
-#include "pipeline/pose_overlay.h"
-#include "pipeline/process_settings.h"
-#include "pipeline/progress.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/interrupt.h"
+#include "pipeline/render/pose_overlay.h"
+#include "pipeline/process/process_settings.h"
+#include "pipeline/process/progress.h"
 #include "pose/pose_config.h"
 #include "pose/pose_track.h"
 #include "pose/video_track.h"

@@ -12,14 +12,14 @@
 #include <sstream>
 
 #include "behavior/trainer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/dataset_input.h"
-#include "pipeline/distributed.h"
-#include "pipeline/file_output.h"
-#include "pipeline/interrupt.h"
-#include "pipeline/loss_plot.h"
-#include "pipeline/progress.h"
+#include "pipeline/cli/dataset_input.h"
+#include "training/distributed.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/interrupt.h"
+#include "pipeline/render/loss_plot.h"
+#include "pipeline/process/progress.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -117,19 +117,19 @@ int run_train_behavior(TrainCliOptions o, const GlobalOptions& global) {
   check_output(o.out);
   if (o.log.empty()) o.log = stem_path(o.out, ".csv");
   if (o.plot.empty()) o.plot = stem_path(o.out, ".png");
-  const MotionDataset data = load_or_build_dataset(o.data, global.quiet);
+  const io::MotionDataset data = load_or_build_dataset(o.data, global.quiet);
   spdlog::info("training the {} behavior model (latent {}, {} epochs, batch {}) on {} windows",
                behavior::to_string(options.objective.objective), options.network.latent_dim, options.training.epochs,
                options.training.batch, data.train_windows());
   // Data-parallel when launched as several processes (torchrun or Slurm variables): the main
   // process writes the logs, checkpoints and the model; every process reads the checkpoint on --resume.
-  std::unique_ptr<GlooGroup> group;
+  std::unique_ptr<training::GlooGroup> group;
   behavior::TrainerSettings settings{o.out + ".ckpt", o.resume, o.stop_after, {}};
-  if (const std::optional<DistributedEnv> env = distributed_env()) {
+  if (const std::optional<training::DistributedEnv> env = training::distributed_env()) {
     if (options.training.batch < env->world)
       throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(options.training.batch) + " is less than the " +
                                           std::to_string(env->world) + " processes");
-    group = std::make_unique<GlooGroup>(*env);
+    group = std::make_unique<training::GlooGroup>(*env);
     settings.parallel.rank = env->rank;
     settings.parallel.world = env->world;
     settings.parallel.allreduce_sum = [g = group.get()](std::vector<torch::Tensor>& t) { g->allreduce_sum(t); };
@@ -161,7 +161,7 @@ int run_train_flow(TrainCliOptions o, const GlobalOptions& global) {
   check_output(o.out);
   if (o.log.empty()) o.log = stem_path(o.out, ".flow.csv");
   if (o.plot.empty()) o.plot = stem_path(o.out, ".flow.png");
-  const MotionDataset data = load_or_build_dataset(o.data, global.quiet);
+  const io::MotionDataset data = load_or_build_dataset(o.data, global.quiet);
   spdlog::info("training the flow ({} blocks, width {}, {} epochs) on posteriors of {} windows", model.options.flow.blocks,
                model.options.flow.hidden, model.options.flow.epochs, data.train_windows());
   install_interrupt_handler();

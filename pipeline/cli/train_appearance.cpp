@@ -15,14 +15,14 @@
 #include <sstream>
 
 #include "appearance/trainer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/distributed.h"
-#include "pipeline/file_output.h"
-#include "pipeline/interrupt.h"
-#include "pipeline/loss_plot.h"
-#include "pipeline/process_settings.h"
-#include "pipeline/progress.h"
+#include "training/distributed.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/interrupt.h"
+#include "pipeline/render/loss_plot.h"
+#include "pipeline/process/process_settings.h"
+#include "pipeline/process/progress.h"
 #include "pose/pose_models.h"
 
 namespace reenact::pipeline {
@@ -96,13 +96,13 @@ int run_train_appearance(TrainAppearanceOptions o, const GlobalOptions& global) 
   fit_threads_to_load();
   // Data-parallel when launched as several processes (torchrun or Slurm variables): each takes its
   // slice of every batch; the main process writes the logs, grids, checkpoints and the model.
-  std::unique_ptr<GlooGroup> group;
+  std::unique_ptr<training::GlooGroup> group;
   appearance::TrainerSettings s;
-  if (const std::optional<DistributedEnv> env = distributed_env()) {
+  if (const std::optional<training::DistributedEnv> env = training::distributed_env()) {
     if (model.options.training.batch < env->world)
       throw Error(ErrorCode::kConfig, "training.batch = " + std::to_string(model.options.training.batch) +
                                           " is less than the " + std::to_string(env->world) + " processes");
-    group = std::make_unique<GlooGroup>(*env);
+    group = std::make_unique<training::GlooGroup>(*env);
     s.parallel.rank = env->rank;
     s.parallel.world = env->world;
     s.parallel.allreduce_sum = [g = group.get()](std::vector<torch::Tensor>& t) { g->allreduce_sum(t); };

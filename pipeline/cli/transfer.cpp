@@ -25,16 +25,16 @@
 
 #include "appearance/appearance_model.h"
 #include "behavior/reenactment.h"
-#include "io/error.h"
-#include "io/motion_file.h"
-#include "io/video_info.h"
-#include "io/video_writer.h"
+#include "io/core/error.h"
+#include "io/mocap/motion_file.h"
+#include "io/video/video_info.h"
+#include "io/video/video_writer.h"
 #include "pipeline/cli/commands.h"
-#include "pipeline/file_output.h"
-#include "pipeline/interrupt.h"
-#include "pipeline/process_settings.h"
-#include "pipeline/progress.h"
-#include "pipeline/skeleton_render.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/interrupt.h"
+#include "pipeline/process/process_settings.h"
+#include "pipeline/process/progress.h"
+#include "pipeline/render/skeleton_render.h"
 #include "pipeline/transfer/appearance_fit.h"
 #include "pipeline/transfer/debug_viewer.h"
 #include "pipeline/transfer/reenactment_video.h"
@@ -49,7 +49,7 @@ using Clock = std::chrono::steady_clock;
 
 struct ReenactCliOptions {
   std::string source, target, out, at, debug, audio = "auto", from = "flow";
-  MotionReadOptions motion;  // a motion-file source: the readers' options
+  io::MotionReadOptions motion;  // a motion-file source: the readers' options
   std::string take, source_range;
   std::string behavior_model = behavior::default_model_path();
   std::string appearance_model, base_appearance_model, pose_model = "full", pose_config, models_dir;
@@ -213,7 +213,7 @@ io::Rational output_rate(const ReenactCliOptions& o, const std::string& target) 
 bool is_motion_file(const std::string& path) {
   const std::string ext = fs::path(path).extension().string();
   if (ext != ".bvh" && ext != ".amc" && ext != ".txt" && ext != ".npz") return false;
-  detect_motion_format(path);  // Error(kInput) naming the file when its content is not motion
+  io::detect_motion_format(path);  // Error(kInput) naming the file when its content is not motion
   return true;
 }
 
@@ -483,14 +483,14 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
   if (is_motion_file(o.source)) {
     const auto t0 = Clock::now();
     std::vector<PoseSequence> seqs;
-    for (PoseSequence& rig : read_motion_file(o.source, o.motion))
+    for (PoseSequence& rig : io::read_motion_file(o.source, o.motion))
       if (o.take.empty() || rig.source.find(":" + o.take) != std::string::npos) seqs.push_back(std::move(rig));
     if (seqs.empty()) throw Error(ErrorCode::kInput, "the source '" + o.source + "' has no sequence '" + o.take + "'");
     if (seqs.size() > 1)
       throw Error(ErrorCode::kUsage, "the source '" + o.source + "' holds " + std::to_string(seqs.size()) +
                                          " sequences; choose one with --take (see reenact motion info)");
-    s.format = to_string(detect_motion_format(o.source));
-    s.body = to_h36m(seqs.front(), o.motion.rig_mapping);
+    s.format = to_string(io::detect_motion_format(o.source));
+    s.body = io::to_h36m(seqs.front(), o.motion.rig_mapping);
     s.render.width = 480, s.render.height = 360;
     timings.add("source_motion", t0);
   } else {

@@ -11,9 +11,9 @@
 #include "appearance/person_dataset.h"
 #include "appearance/trainer.h"
 #include "io/cache.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/file_lock.h"
-#include "pipeline/interrupt.h"
+#include "pipeline/process/interrupt.h"
 #include "pose/pose_models.h"
 
 namespace reenact::pipeline {

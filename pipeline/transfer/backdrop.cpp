@@ -6,8 +6,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
 
-#include "io/skeleton.h"
-#include "pipeline/clean_plate.h"
+#include "io/core/skeleton.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "pipeline/transfer/reenactment_video.h"
 
 namespace reenact::pipeline {

@@ -2,7 +2,7 @@
 // the pixels of target frame `at`, where the motion starts) land on it. Output frame t follows
 // target frame at + t (at the target's frame rate; held at the target's last frame):
 //   static     the clean plate; joints as they are (the camera did not move)
-//   aligned    hand-held target (pipeline/camera_motion.h): the plate, built in the reference
+//   aligned    hand-held target (pipeline/transfer/camera_motion.h): the plate, built in the reference
 //              frame, warped into that target frame and given its exposure; the joints through the
 //              same transforms (frame at -> reference -> that frame), so the output keeps the
 //              target's own camera shake and the person stays on the ground it stood on

@@ -6,8 +6,8 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
-#include "pipeline/file_output.h"
+#include "io/core/error.h"
+#include "pipeline/process/file_output.h"
 
 namespace reenact::pipeline {
 namespace {

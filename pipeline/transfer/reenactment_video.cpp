@@ -7,13 +7,13 @@
 
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
-#include "io/motion.h"
-#include "pipeline/interrupt.h"
+#include "io/core/error.h"
+#include "io/core/motion.h"
+#include "pipeline/process/interrupt.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "pose/video_track.h"
 
 namespace reenact::pipeline {

@@ -26,9 +26,9 @@
 #include "appearance/person_crop.h"
 #include "appearance/renderer.h"
 #include "appearance/stickman.h"
-#include "io/frame.h"
-#include "io/pose_sequence.h"
-#include "io/video_reader.h"
+#include "io/video/frame.h"
+#include "io/core/pose_sequence.h"
+#include "io/video/video_reader.h"
 #include "pipeline/transfer/backdrop.h"
 #include "pipeline/transfer/tracked_video.h"
 

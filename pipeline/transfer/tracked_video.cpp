@@ -12,13 +12,13 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/cache.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/file_lock.h"
 #include "io/npz.h"
-#include "io/video_reader.h"
-#include "pipeline/clean_plate.h"
-#include "pipeline/file_output.h"
-#include "pipeline/interrupt.h"
+#include "io/video/video_reader.h"
+#include "pipeline/transfer/clean_plate.h"
+#include "pipeline/process/file_output.h"
+#include "pipeline/process/interrupt.h"
 #include "pipeline/transfer/backdrop.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_config.h"
@@ -190,9 +190,10 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   fs::path plate_path, camera_path;
   std::unique_ptr<io::FileLock> lock;  // one process makes a plate; the others wait, then read it
   if (r.use_cache) {
-    const std::string key = io::text_hash(pose::track_key(video, options) + "|plate-1|" + std::to_string(r.plate_samples));
+    // Named after the track they derive from: "<track key>.plate-<samples>.png".
+    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples);
     const fs::path dir = io::cache_dir("tracks");
-    plate_path = dir / (key + ".plate.png"), camera_path = dir / (key + ".camera.npz");
+    plate_path = dir / (key + ".png"), camera_path = dir / (key + ".camera.npz");
     auto cached = [&]() -> std::optional<TrackedVideo> {
       if (!fs::exists(plate_path) || !fs::exists(camera_path)) return std::nullopt;
       TrackedVideo v = from_track(pose::track_video(video, options, cb));
@@ -208,7 +209,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
       }
     };
     if (auto v = cached()) return std::move(*v);
-    lock = std::make_unique<io::FileLock>((dir / (key + ".plate.lock")).string(), "clean plate of '" + video + "'",
+    lock = std::make_unique<io::FileLock>((dir / (key + ".lock")).string(), "clean plate of '" + video + "'",
                                           [](const std::string&, double) { throw_if_interrupted(); });
     if (auto v = cached()) return std::move(*v);  // made by the process we waited for
     for (const fs::path& p : {plate_path, camera_path}) io::remove_stale_parts(p.string(), 0);

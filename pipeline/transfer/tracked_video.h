@@ -4,9 +4,9 @@
 // the camera motion, measured in the same decoding pass (a hand-held target's plate is built in
 // its reference frame).
 //
-// Cache: the track is pose::track_video's; the plate and camera motion are `<track key>.plate.png`
-// and `<track key>.camera.npz` beside it (plus the plate settings), written atomically under
-// `<…>.plate.lock`, so one process makes them and the others wait and read them.
+// Cache: the track is pose::track_video's; the plate and camera motion are
+// `<track key>.plate-<samples>.png` and `….camera.npz` beside it, written atomically under
+// `….lock`, so one process makes them and the others wait and read them.
 //
 //   TrackingRequest r; r.clean_plate = true;
 //   TrackedVideo target = track_video("target.mp4", r, progress);
@@ -22,8 +22,8 @@
 #include <opencv2/core/mat.hpp>
 
 #include "appearance/stickman.h"
-#include "io/pose_sequence.h"
-#include "pipeline/camera_motion.h"
+#include "io/core/pose_sequence.h"
+#include "pipeline/transfer/camera_motion.h"
 #include "pose/lifting.h"
 #include "pose/video_track.h"
 

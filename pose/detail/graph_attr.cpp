@@ -4,7 +4,7 @@
 #include <charconv>
 #include <stdexcept>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pose::detail {
 

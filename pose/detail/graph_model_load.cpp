@@ -7,7 +7,7 @@
 #include <map>
 #include <sstream>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_attr.h"
 #include "pose/detail/graph_plan.h"
 #include "pose/detail/graph_weights.h"

@@ -1,6 +1,6 @@
 #include <ATen/ATen.h>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_ops.h"
 
 namespace reenact::pose::detail {

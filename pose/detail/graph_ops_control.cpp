@@ -3,7 +3,7 @@
 // holds, else to output 0, the other output dead; Merge forwards whichever input is live.
 #include <ATen/ATen.h>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_ops.h"
 
 namespace reenact::pose::detail {

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <limits>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_ops.h"
 
 namespace reenact::pose::detail {

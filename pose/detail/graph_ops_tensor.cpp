@@ -2,7 +2,7 @@
 // (Cast, Unpack, ArgMax, FloorDiv, GatherNd, ...). Shape-like ops work on TF's axis order.
 #include <ATen/ATen.h>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_ops.h"
 
 namespace reenact::pose::detail {

@@ -3,7 +3,7 @@
 #include <ATen/ATen.h>
 #include <c10/core/InferenceMode.h>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/detail/graph_model_torch.h"
 
 namespace reenact::pose::detail {

@@ -8,7 +8,7 @@
 #include <fstream>
 #include <iterator>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::pose::detail {
 

@@ -17,9 +17,9 @@
 #include "appearance/person_crop.h"
 #include "appearance/stickman.h"
 #include "appearance/trainer.h"
-#include "io/error.h"
-#include "io/skeleton.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/core/skeleton.h"
+#include "io/video/video_reader.h"
 #include "pose/pose_models.h"
 #include "tests/support/test_support.h"
 

@@ -9,7 +9,7 @@
 #include <opencv2/core.hpp>
 
 #include "appearance/evaluation.h"
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::appearance {
 namespace {

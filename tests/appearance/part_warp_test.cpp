@@ -14,7 +14,7 @@
 #include "appearance/part_warp.h"
 #include "appearance/person_dataset.h"
 #include "appearance/renderer.h"
-#include "io/skeleton.h"
+#include "io/core/skeleton.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
 #include "pose/video_track.h"

@@ -14,7 +14,7 @@
 #include "appearance/evaluation.h"
 #include "appearance/person_dataset.h"
 #include "appearance/renderer.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/pose_models.h"
 #include "pose/tracker.h"
 #include "pose/video_track.h"

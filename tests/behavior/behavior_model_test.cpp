@@ -12,7 +12,7 @@
 #include "behavior/behavior_model.h"
 #include "behavior/behavior_net.h"
 #include "behavior/flow.h"
-#include "io/error.h"
+#include "io/core/error.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::behavior {

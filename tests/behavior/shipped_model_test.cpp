@@ -7,8 +7,8 @@
 #include <cmath>
 
 #include "behavior/reenactment.h"
-#include "io/motion.h"
-#include "io/motion_file.h"
+#include "io/core/motion.h"
+#include "io/mocap/motion_file.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::behavior {
@@ -42,7 +42,7 @@ Plausibility check(const PoseSequence& s, float floor_m) {
 }
 
 PoseSequence amc(const std::string& take) {
-  return to_h36m(read_motion_file(test::data_file("cmu_mocap/asf_amc/" + take + ".amc"), {}).front());
+  return io::to_h36m(io::read_motion_file(test::data_file("cmu_mocap/asf_amc/" + take + ".amc"), {}).front());
 }
 
 TEST(ShippedBehaviorModel, TransfersAWalkToAnotherPersonPlausibly) {

@@ -7,8 +7,8 @@
 
 #include "behavior/reenactment.h"
 #include "behavior/trainer.h"
-#include "io/error.h"
-#include "io/motion_file.h"
+#include "io/core/error.h"
+#include "io/mocap/motion_file.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::behavior {
@@ -46,17 +46,17 @@ class BehaviorTraining : public ::testing::Test {
     std::ofstream(config) << "data_root: " << test::data_dir().string() << "\ntest_fraction: 0.3\nsources:\n"
                           << "  - {name: amc02, path: cmu_mocap/asf_amc/02, extension: .amc, fps: 120, licence: CMU,"
                              " labels: cmu_index, split_by: clip}\n";
-    data_ = new MotionDataset(build_dataset(read_dataset_options(config)));
+    data_ = new io::MotionDataset(io::build_dataset(io::read_dataset_options(config)));
   }
   static void TearDownTestSuite() {
     delete data_;
     delete tmp_;
   }
   static test::TempDir* tmp_;
-  static MotionDataset* data_;
+  static io::MotionDataset* data_;
 };
 test::TempDir* BehaviorTraining::tmp_ = nullptr;
-MotionDataset* BehaviorTraining::data_ = nullptr;
+io::MotionDataset* BehaviorTraining::data_ = nullptr;
 
 TEST_F(BehaviorTraining, LossFallsOnRealClips) {
   ASSERT_GT(data_->train_windows(), 20);
@@ -99,7 +99,7 @@ TEST_F(BehaviorTraining, FlowRaisesHeldOutLikelihoodAndSamplesFromATarget) {
   ASSERT_TRUE(m.has_flow());
   EXPECT_GT(h.back().test_loglik, h.front().test_loglik);
 
-  const PoseSequence target = to_h36m(read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {}).front());
+  const PoseSequence target = io::to_h36m(io::read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {}).front());
   const std::vector<PoseSequence> s = sample(m, target, 30, 3, SampleFrom::kFlow, 7, 2);
   ASSERT_EQ(s.size(), 3u);
   EXPECT_EQ(s[0].frames, 101);
@@ -110,8 +110,8 @@ TEST_F(BehaviorTraining, FlowRaisesHeldOutLikelihoodAndSamplesFromATarget) {
 
 TEST_F(BehaviorTraining, TransferChainsWindowsFromTheTargetPosture) {
   BehaviorModel m = train_behavior(tiny_options(2), *data_, {}, {});
-  const PoseSequence source = to_h36m(read_motion_file(test::data_file("cmu_mocap/asf_amc/02/02_01.amc"), {}).front());
-  const PoseSequence target = to_h36m(read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {}).front());
+  const PoseSequence source = io::to_h36m(io::read_motion_file(test::data_file("cmu_mocap/asf_amc/02/02_01.amc"), {}).front());
+  const PoseSequence target = io::to_h36m(io::read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {}).front());
   const PoseSequence out = transfer(m, source, target, 100);
   const int64_t frames_25hz = resample(source, 25.0).frames;
   EXPECT_EQ(out.frames, 1 + 50 * (frames_25hz / 50));

@@ -1,7 +1,7 @@
-// A .npz archive (zip of .npy, io/npz.h) and the pose sequences read from one (io/motion_file.h
+// A .npz archive (zip of .npy, io/npz.h) and the pose sequences read from one (io/mocap/motion_file.h
 // reads a .npz motion through the same path).
 #include "io/npz.h"
-#include "io/pose_sequence.h"
+#include "io/core/pose_sequence.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace reenact::fuzz {

@@ -1,5 +1,5 @@
-// The safe pickle reader (io/detail/pickle.h), as the Human3.6M .npz loader feeds it.
-#include "io/detail/pickle.h"
+// The safe pickle reader (io/mocap/detail/pickle.h), as the Human3.6M .npz loader feeds it.
+#include "io/mocap/detail/pickle.h"
 #include "tests/fuzz/fuzz_support.h"
 
 namespace reenact::fuzz {

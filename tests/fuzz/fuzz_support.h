@@ -13,7 +13,7 @@
 #include <string>
 #include <string_view>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::fuzz {
 

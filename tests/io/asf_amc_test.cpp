@@ -1,7 +1,7 @@
 // ASF/AMC reading on every CMU clip of ../shared/data: frame counts as MANIFEST.tsv records them,
 // rigid bones, human heights, feet on the floor, y up, left on the left; forward kinematics by hand
 // on a two-bone rig; one test per malformed-input path.
-#include "io/asf_amc.h"
+#include "io/mocap/asf_amc.h"
 
 #include <gtest/gtest.h>
 
@@ -9,7 +9,7 @@
 #include <cmath>
 #include <filesystem>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "tests/support/motion_checks.h"
 #include "tests/support/test_support.h"
 
@@ -39,7 +39,7 @@ class AsfAmcClip : public ::testing::TestWithParam<Clip> {};
 
 TEST_P(AsfAmcClip, RigidHumanUprightGroundedAndLeftOnTheLeft) {
   const Clip clip = GetParam();
-  const PoseSequence rig = read_asf_amc(asf_of(clip.name), amc_of(clip.name));
+  const PoseSequence rig = io::read_asf_amc(asf_of(clip.name), amc_of(clip.name));
   EXPECT_EQ(rig.frames, clip.frames);
   EXPECT_EQ(rig.joints(), 31);  // root + 30 bones (data README)
   EXPECT_EQ(rig.format, "asf/amc");
@@ -48,7 +48,7 @@ TEST_P(AsfAmcClip, RigidHumanUprightGroundedAndLeftOnTheLeft) {
   const float drift = max_bone_drift_m(rig);
   EXPECT_LE(drift, 1e-3f);
 
-  const PoseSequence body = map_to_h36m(rig, cmu_asf_mapping());
+  const PoseSequence body = io::map_to_h36m(rig, io::cmu_asf_mapping());
   const BodyFacts f =
       body_facts(rig, body, {{"ltibia", "lfoot", "ltoes"}, {"rtibia", "rfoot", "rtoes"}, "ltoes", "rtoes"});
   ASSERT_GE(f.standing.size(), 5u) << "no standing frames found";
@@ -89,7 +89,7 @@ INSTANTIATE_TEST_SUITE_P(Cmu, AsfAmcClip,
 TEST(AsfAmc, WalkersMoveTheWayTheirToesPoint) {
   for (const char* clip : {"02_01", "02_02", "02_03", "03_01", "03_02"}) {
     SCOPED_TRACE(clip);
-    const PoseSequence rig = read_asf_amc(asf_of(clip), amc_of(clip));
+    const PoseSequence rig = io::read_asf_amc(asf_of(clip), amc_of(clip));
     const int root = 0, lt = rig.skeleton.index_of("ltoes"), rt = rig.skeleton.index_of("rtoes");
     const int la = rig.skeleton.index_of("ltibia"), ra = rig.skeleton.index_of("rtibia");
     int agree = 0, moving = 0;
@@ -107,7 +107,7 @@ TEST(AsfAmc, WalkersMoveTheWayTheirToesPoint) {
 
 // The unit factor: 1 / 0.45 inches per ASF unit, i.e. 5.644 cm. 01's lfemur has length 7.1578.
 TEST(AsfAmc, LengthUnitIsInchesOverTheUnitsFactor) {
-  const PoseSequence rig = read_asf_amc(asf_of("01_01"), amc_of("01_01"));
+  const PoseSequence rig = io::read_asf_amc(asf_of("01_01"), amc_of("01_01"));
   const int femur = rig.skeleton.index_of("lfemur");
   EXPECT_NEAR((rig.at(0, femur) - rig.at(0, rig.skeleton.parent(femur))).norm(), 7.1578 / 0.45 * 0.0254, 1e-5);
   EXPECT_EQ(rig.skeleton.joint(0), "root");
@@ -162,12 +162,12 @@ class AsfAmcFiles : public test::MotionFilesTest {
  protected:
   // Runs the reader, expects Error(kInput) whose message has every part.
   void expect_input_error(const std::string& asf, const std::string& amc, std::initializer_list<std::string> parts) {
-    test::expect_input_error([&] { read_asf_amc(asf, amc); }, parts);
+    test::expect_input_error([&] { io::read_asf_amc(asf, amc); }, parts);
   }
 };
 
 TEST_F(AsfAmcFiles, HandComputedForwardKinematics) {
-  const PoseSequence s = read_asf_amc(write("tiny.asf", kTinyAsf), write("tiny.amc", kTinyAmc), 30.0);
+  const PoseSequence s = io::read_asf_amc(write("tiny.asf", kTinyAsf), write("tiny.amc", kTinyAmc), 30.0);
   const float u = 0.0254f / 0.45f;  // metres per unit
   ASSERT_EQ(s.joints(), 3);
   ASSERT_EQ(s.frames, 2);
@@ -187,8 +187,8 @@ TEST_F(AsfAmcFiles, RadiansHeaderAndCrlfGiveTheSamePose) {
   const std::string rad =
       "#!OML:ASF tiny\r\n:FULLY-SPECIFIED\r\n:RADIANS\r\n1\r\nroot 4.5 9 0 0 1.5707963 0\r\n"
       "upper 1.5707963\r\nlower 1.5707963 1.5707963\r\n";
-  const PoseSequence a = read_asf_amc(write("tiny.asf", kTinyAsf), write("deg.amc", kTinyAmc));
-  const PoseSequence b = read_asf_amc(write("tiny.asf", kTinyAsf), write("rad.amc", rad));
+  const PoseSequence a = io::read_asf_amc(write("tiny.asf", kTinyAsf), write("deg.amc", kTinyAmc));
+  const PoseSequence b = io::read_asf_amc(write("tiny.asf", kTinyAsf), write("rad.amc", rad));
   for (int j = 0; j < 3; ++j) EXPECT_TRUE(a.at(0, j).isApprox(b.at(0, j), 1e-5f)) << j;
 }
 
@@ -271,7 +271,7 @@ TEST_F(AsfAmcFiles, RepeatedBoneAndFrameGapAreErrors) {
 
 TEST_F(AsfAmcFiles, NonPositiveFrameRateIsAnError) {
   try {
-    read_asf_amc(write("tiny.asf", kTinyAsf), write("tiny.amc", kTinyAmc), 0.0);
+    io::read_asf_amc(write("tiny.asf", kTinyAsf), write("tiny.amc", kTinyAmc), 0.0);
     FAIL() << "no error";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kInput);
@@ -280,11 +280,11 @@ TEST_F(AsfAmcFiles, NonPositiveFrameRateIsAnError) {
 }
 
 TEST(AsfAmcMapping, TableNamesOnlyRigJointsAndWeightsSumToOne) {
-  const PoseSequence rig = read_asf_amc(asf_of("01_01"), amc_of("01_01"));
-  const RigMapping m = cmu_asf_mapping();
+  const PoseSequence rig = io::read_asf_amc(asf_of("01_01"), amc_of("01_01"));
+  const io::RigMapping m = io::cmu_asf_mapping();
   ASSERT_NO_FATAL_FAILURE(test::expect_mapping_names_rig_joints(m, rig.skeleton));
   // Mapped bones have human proportions (m): thigh, shin, upper arm, hip width, thorax-head.
-  const PoseSequence b = map_to_h36m(rig, m);
+  const PoseSequence b = io::map_to_h36m(rig, m);
   auto len = [&](int a, int c) { return (b.at(0, a) - b.at(0, c)).norm(); };
   EXPECT_NEAR(len(kLHip, kLKnee), 0.42, 0.08);
   EXPECT_NEAR(len(kLKnee, kLAnkle), 0.42, 0.08);

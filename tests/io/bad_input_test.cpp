@@ -6,9 +6,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "io/error.h"
-#include "io/video_reader.h"
-#include "io/video_writer.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
+#include "io/video/video_writer.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::io {

@@ -9,10 +9,10 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/bvh.h"
-#include "io/error.h"
-#include "io/motion_file.h"
-#include "io/rig_mapping.h"
+#include "io/mocap/bvh.h"
+#include "io/core/error.h"
+#include "io/mocap/motion_file.h"
+#include "io/mocap/rig_mapping.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -52,7 +52,7 @@ TEST(Bvh, EveryClipHasRigidBonesHumanHeightGroundedFeetAndCorrectSides) {
   double worst_drift_m = 0, worst_knee_agreement = 1;
   for (const std::string& path : bvh_files()) {
     SCOPED_TRACE(path);
-    const PoseSequence rig = read_bvh(path);
+    const PoseSequence rig = io::read_bvh(path);
     EXPECT_EQ(rig.frames, header_frames(path));
     // Rigid bones: every bone's length varies by at most 1 mm over the clip.
     const auto lengths = bone_lengths(rig);
@@ -69,9 +69,9 @@ TEST(Bvh, EveryClipHasRigidBonesHumanHeightGroundedFeetAndCorrectSides) {
       worst_drift_m = std::max<double>(worst_drift_m, hi - lo);
       ASSERT_LE(hi - lo, 1e-3) << "bone " << rig.skeleton.joint(rig.skeleton.bones()[b].second);
     }
-    const RigMapping mapping = find_rig_mapping(rig.skeleton);
+    const io::RigMapping mapping = io::find_rig_mapping(rig.skeleton);
     ASSERT_NE(mapping.name, "by_names") << "a table should fit every rig of the data";
-    const PoseSequence body = map_to_h36m(rig, mapping);
+    const PoseSequence body = io::map_to_h36m(rig, mapping);
     using namespace h36m;
     // Height: a standing frame's span from ankle to head top, plus the ankle's height.
     float stature = 0;
@@ -127,29 +127,29 @@ TEST(Bvh, EveryClipHasRigidBonesHumanHeightGroundedFeetAndCorrectSides) {
 }
 
 TEST(Bvh, UnitsAreDetectedPerRig) {
-  auto root_height = [](const std::string& rel, const BvhOptions& o = {}) {  // a length in metres
-    const PoseSequence s = read_bvh(test::data_file(rel), o);
+  auto root_height = [](const std::string& rel, const io::BvhOptions& o = {}) {  // a length in metres
+    const PoseSequence s = io::read_bvh(test::data_file(rel), o);
     return (s.at(10, s.joints() - 1) - s.at(10, 0)).norm();
   };
-  BvhOptions cmu;
+  io::BvhOptions cmu;
   cmu.unit = "cmu";
   EXPECT_FLOAT_EQ(root_height("cmu_mocap/bvh_cgspeed/01_01.bvh"), root_height("cmu_mocap/bvh_cgspeed/01_01.bvh", cmu));
-  BvhOptions cm;
+  io::BvhOptions cm;
   cm.unit = "cm";
   const std::string bandai = "bandai_namco/dataset-1/data/dataset-1_walk_normal_001.bvh";
   EXPECT_FLOAT_EQ(root_height(bandai), root_height(bandai, cm));
   EXPECT_FLOAT_EQ(root_height("cmu_mocap/bvh_iclone_ccrig/002_01.bvh"),
                   root_height("cmu_mocap/bvh_iclone_ccrig/002_01.bvh", cm));
-  BvhOptions inch;
+  io::BvhOptions inch;
   inch.unit = "0.0254";
   EXPECT_FLOAT_EQ(root_height(bandai, inch) / root_height(bandai, cm), 2.54f);
 }
 
 TEST(Bvh, FrameRateComesFromTheFileOrTheOption) {
-  EXPECT_NEAR(read_bvh(test::data_file("cmu_mocap/bvh_cgspeed/131_01.bvh")).fps, 120.0, 0.01);
-  BvhOptions o;
+  EXPECT_NEAR(io::read_bvh(test::data_file("cmu_mocap/bvh_cgspeed/131_01.bvh")).fps, 120.0, 0.01);
+  io::BvhOptions o;
   o.fps = 60;  // salsa: the header says 120, CMU says 60
-  EXPECT_EQ(read_bvh(test::data_file("cmu_mocap/bvh_salsa_60_61/60_01_scaled.bvh"), o).fps, 60.0);
+  EXPECT_EQ(io::read_bvh(test::data_file("cmu_mocap/bvh_salsa_60_61/60_01_scaled.bvh"), o).fps, 60.0);
 }
 
 TEST(Bvh, HandComputedForwardKinematics) {
@@ -160,9 +160,9 @@ TEST(Bvh, HandComputedForwardKinematics) {
                          "Xrotation Yrotation\n JOINT knee\n {\n  OFFSET 10 0 0\n  CHANNELS 3 Zrotation Xrotation "
                          "Yrotation\n  End Site\n  {\n   OFFSET 0 -5 0\n  }\n }\n}\nMOTION\nFrames: 2\nFrame Time: 0.04\n"
                          "100 200 300 90 0 0 0 0 0\n100 200 300 0 0 0 0 0 90\n";
-  BvhOptions o;
+  io::BvhOptions o;
   o.unit = "cm";
-  const PoseSequence s = read_bvh(path, o);
+  const PoseSequence s = io::read_bvh(path, o);
   ASSERT_EQ(s.joints(), 3);
   EXPECT_EQ(s.skeleton.joint(2), "knee_end");
   EXPECT_DOUBLE_EQ(s.fps, 25.0);
@@ -190,7 +190,7 @@ class BvhMalformed : public ::testing::Test {
   }
   void expect_input_error(const std::string& path, const std::string& part) {
     try {
-      read_bvh(path);
+      io::read_bvh(path);
       FAIL() << "no error for " << path;
     } catch (const Error& e) {
       EXPECT_EQ(e.code(), ErrorCode::kInput);
@@ -248,19 +248,19 @@ TEST_F(BvhMalformed, UnknownChannelNamesTheLine) {
 }
 
 TEST(RigMapping, FallbackByNamesMapsAStandardRigAndReportsGaps) {
-  const PoseSequence rig = read_bvh(test::data_file("cmu_mocap/bvh_cgspeed/01_01.bvh"));
-  const RigMapping by_names = map_by_names(rig.skeleton);
-  const PoseSequence a = map_to_h36m(rig, by_names), b = map_to_h36m(rig, rig_mapping("cmu_cgspeed"));
+  const PoseSequence rig = io::read_bvh(test::data_file("cmu_mocap/bvh_cgspeed/01_01.bvh"));
+  const io::RigMapping by_names = io::map_by_names(rig.skeleton);
+  const PoseSequence a = io::map_to_h36m(rig, by_names), b = io::map_to_h36m(rig, io::rig_mapping("cmu_cgspeed"));
   for (int j = 0; j < h36m::kCount; ++j) EXPECT_TRUE(a.at(100, j).isApprox(b.at(100, j), 1e-5f)) << j;
   const Skeleton partial("partial", {"Hips", "LeftUpLeg", "LeftLeg"}, {-1, 0, 1});
   try {
-    map_by_names(partial);
+    io::map_by_names(partial);
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("r_hip"), std::string::npos) << e.what();
     EXPECT_NE(std::string(e.what()).find("l_wrist"), std::string::npos) << e.what();
   }
-  EXPECT_THROW(rig_mapping("nonexistent"), Error);
+  EXPECT_THROW(io::rig_mapping("nonexistent"), Error);
 }
 
 }  // namespace
@@ -276,8 +276,8 @@ namespace {
 // offset and a rigid alignment of the pelvis trajectories, the pelvis paths and every bone's
 // direction agree.
 TEST(CrossFormat, CmuBvhAndAsfAmcOfOneTakeAgree) {
-  const PoseSequence bvh = to_h36m(read_bvh(test::data_file("cmu_mocap/bvh_cgspeed/01_01.bvh")));
-  const PoseSequence amc = to_h36m(read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {})[0]);
+  const PoseSequence bvh = io::to_h36m(io::read_bvh(test::data_file("cmu_mocap/bvh_cgspeed/01_01.bvh")));
+  const PoseSequence amc = io::to_h36m(io::read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {})[0]);
   ASSERT_EQ(bvh.fps, amc.fps);
   using namespace h36m;
   struct Fit {

@@ -9,11 +9,11 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/bvh.h"
-#include "io/bvh_writer.h"
-#include "io/error.h"
-#include "io/motion.h"
-#include "io/motion_file.h"
+#include "io/mocap/bvh.h"
+#include "io/mocap/bvh_writer.h"
+#include "io/core/error.h"
+#include "io/core/motion.h"
+#include "io/mocap/motion_file.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -22,8 +22,8 @@ namespace {
 namespace fs = std::filesystem;
 
 PoseSequence body_of(const std::string& relative) {
-  const std::vector<PoseSequence> seqs = read_motion_file(test::data_file(relative), {});
-  return to_h36m(seqs.at(0));
+  const std::vector<PoseSequence> seqs = io::read_motion_file(test::data_file(relative), {});
+  return io::to_h36m(seqs.at(0));
 }
 
 // Largest and mean distance (m) between the joints of two H36M-17 sequences of equal length.
@@ -109,23 +109,23 @@ TEST_P(BvhRoundTrip, ReaderGetsEveryJointBackWithin1mmAndRotationsAreContinuous)
   test::TempDir dir;
   PoseSequence body = body_of(GetParam().file);
   if (GetParam().fps > 0) body = resample(body, GetParam().fps);
-  const PoseSequence expected = bvh_normalized(body);
+  const PoseSequence expected = io::bvh_normalized(body);
   // Normalising moves joints (rigid mocap bones hardly; the rig mapping's derived joints more).
   const auto [moved_max, moved_mean] = position_error(body, expected);
   EXPECT_LT(moved_mean, 0.02) << "bone-length normalisation moved joints by " << moved_mean << " m on average";
   for (const char* order : {"ZXY", "XYZ", "YZX"}) {
     SCOPED_TRACE(order);
     const std::string path = dir.file(std::string("out_") + order + ".bvh");
-    BvhWriteOptions options;
+    io::BvhWriteOptions options;
     options.rotation_order = order;
-    const BvhWriteReport report = write_bvh(body, path, options);
+    const io::BvhWriteReport report = io::write_bvh(body, path, options);
     EXPECT_EQ(report.frames, body.frames);
-    BvhOptions read;
+    io::BvhOptions read;
     read.unit = "cm";
-    const PoseSequence rig = read_bvh(path, read);
+    const PoseSequence rig = io::read_bvh(path, read);
     EXPECT_EQ(rig.skeleton.size(), 21 + 5) << "17 joints, 4 links, 5 End Sites";
     EXPECT_NEAR(rig.fps, body.fps, 1e-6);
-    const PoseSequence back = to_h36m(rig);
+    const PoseSequence back = io::to_h36m(rig);
     const auto [worst, mean] = position_error(back, expected);
     RecordProperty(std::string("max_mm_") + order, std::to_string(worst * 1000));
     double ratio = 0;
@@ -150,20 +150,20 @@ INSTANTIATE_TEST_SUITE_P(RealMotion, BvhRoundTrip,
 TEST(BvhWriter, MetresAndZUpWriteTheSamePositions) {
   test::TempDir dir;
   const PoseSequence body = resample(body_of("cmu_mocap/bvh_cgspeed/131_03.bvh"), 10);
-  const PoseSequence expected = bvh_normalized(body);
-  BvhWriteOptions metres;
+  const PoseSequence expected = io::bvh_normalized(body);
+  io::BvhWriteOptions metres;
   metres.unit = "m";
-  write_bvh(body, dir.file("m.bvh"), metres);
-  BvhOptions read_m;
+  io::write_bvh(body, dir.file("m.bvh"), metres);
+  io::BvhOptions read_m;
   read_m.unit = "m";
-  EXPECT_LT(position_error(to_h36m(read_bvh(dir.file("m.bvh"), read_m)), expected).first, 0.001);
+  EXPECT_LT(position_error(io::to_h36m(io::read_bvh(dir.file("m.bvh"), read_m)), expected).first, 0.001);
 
-  BvhWriteOptions z_up;
+  io::BvhWriteOptions z_up;
   z_up.up = "z";
-  write_bvh(body, dir.file("z.bvh"), z_up);
-  BvhOptions read_cm;
+  io::write_bvh(body, dir.file("z.bvh"), z_up);
+  io::BvhOptions read_cm;
   read_cm.unit = "cm";
-  PoseSequence back = to_h36m(read_bvh(dir.file("z.bvh"), read_cm));
+  PoseSequence back = io::to_h36m(io::read_bvh(dir.file("z.bvh"), read_cm));
   // The file is z up: (x, y, z) in reenact's frame is (x, -z, y) there.
   for (int64_t t = 0; t < back.frames; ++t)
     for (int k = 0; k < h36m::kCount; ++k) {
@@ -182,12 +182,12 @@ TEST(BvhWriter, InvalidFramesAreInterpolatedOrHeldAndReported) {
   body.valid[body.frames - 1] = 0;                // held from the one before
   PoseSequence garbage = body;
   for (int k = 0; k < h36m::kCount; ++k) garbage.set(10, k, {100.f, 100.f, 100.f});  // must not be used
-  const BvhWriteReport report = write_bvh(garbage, dir.file("gaps.bvh"));
+  const io::BvhWriteReport report = io::write_bvh(garbage, dir.file("gaps.bvh"));
   EXPECT_EQ(report.interpolated, 2);
   EXPECT_EQ(report.held, 3);
-  BvhOptions read;
+  io::BvhOptions read;
   read.unit = "cm";
-  const PoseSequence back = to_h36m(read_bvh(dir.file("gaps.bvh"), read));
+  const PoseSequence back = io::to_h36m(io::read_bvh(dir.file("gaps.bvh"), read));
   EXPECT_LT((back.at(0, h36m::kPelvis) - back.at(2, h36m::kPelvis)).norm(), 1e-3);
   const Eigen::Vector3f mid = 0.5f * (back.at(9, h36m::kPelvis) + back.at(12, h36m::kPelvis));
   EXPECT_LT((back.at(10, h36m::kPelvis) - mid).norm(), 0.02);  // 1/3 of the way, so not the midpoint exactly
@@ -199,23 +199,23 @@ TEST(BvhWriter, BadInputFailsAndWritesNothing) {
   PoseSequence empty = resample(body_of("cmu_mocap/asf_amc/02/02_05.amc"), 10);
   empty.valid.assign(empty.frames, 0);
   try {
-    write_bvh(empty, out);
+    io::write_bvh(empty, out);
     FAIL() << "no valid frame accepted";
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kInput);
     EXPECT_NE(std::string(e.what()).find("no frame has a pose"), std::string::npos) << e.what();
   }
-  const PoseSequence rig = read_motion_file(test::data_file("cmu_mocap/bvh_cgspeed/131_03.bvh"), {}).at(0);
-  EXPECT_THROW(write_bvh(rig, out), Error) << "a 31-joint rig is not the 17-joint body";
-  BvhWriteOptions bad;
+  const PoseSequence rig = io::read_motion_file(test::data_file("cmu_mocap/bvh_cgspeed/131_03.bvh"), {}).at(0);
+  EXPECT_THROW(io::write_bvh(rig, out), Error) << "a 31-joint rig is not the 17-joint body";
+  io::BvhWriteOptions bad;
   bad.rotation_order = "XXY";
-  EXPECT_THROW(write_bvh(to_h36m(rig), out, bad), Error);
+  EXPECT_THROW(io::write_bvh(io::to_h36m(rig), out, bad), Error);
   bad = {};
   bad.unit = "inch";
-  EXPECT_THROW(write_bvh(to_h36m(rig), out, bad), Error);
+  EXPECT_THROW(io::write_bvh(io::to_h36m(rig), out, bad), Error);
   EXPECT_FALSE(fs::exists(out));
   EXPECT_TRUE(test::part_files(fs::path(out).parent_path()).empty());
-  EXPECT_THROW(write_bvh(to_h36m(rig), dir.file("no/such/dir/x.bvh")), Error);
+  EXPECT_THROW(io::write_bvh(io::to_h36m(rig), dir.file("no/such/dir/x.bvh")), Error);
 }
 
 }  // namespace

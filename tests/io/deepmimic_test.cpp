@@ -1,7 +1,7 @@
 // DeepMimic reading on every humanoid3d clip of ../shared/data: frame counts and rates as
 // MANIFEST.tsv records them, rigid bones, human heights, feet lowest, left on the left; forward
 // kinematics by hand on a four-joint character; one test per malformed-input path.
-#include "io/deepmimic.h"
+#include "io/mocap/deepmimic.h"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 #include <functional>
 #include <nlohmann/json.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "tests/support/motion_checks.h"
 #include "tests/support/test_support.h"
 
@@ -37,7 +37,7 @@ class DeepMimicClip : public ::testing::TestWithParam<Clip> {};
 
 TEST_P(DeepMimicClip, RigidHumanUprightGroundedAndLeftOnTheLeft) {
   const Clip clip = GetParam();
-  const PoseSequence rig = read_deepmimic(motion(clip.name), character());
+  const PoseSequence rig = io::read_deepmimic(motion(clip.name), character());
   // humanoid3d_roll's frame 5 lasts two frame times: one interpolated pose is added (header).
   EXPECT_EQ(rig.frames, clip.frames + (std::string(clip.name) == "roll" ? 1 : 0));
   EXPECT_DOUBLE_EQ(rig.fps, clip.fps);
@@ -47,7 +47,7 @@ TEST_P(DeepMimicClip, RigidHumanUprightGroundedAndLeftOnTheLeft) {
   const float drift = max_bone_drift_m(rig);
   EXPECT_LE(drift, 1e-3f);
 
-  const PoseSequence body = map_to_h36m(rig, deepmimic_mapping());
+  const PoseSequence body = io::map_to_h36m(rig, io::deepmimic_mapping());
   // Pose-independent stature: ankle height + leg + trunk + thorax to head top (rest ankle: 5 cm).
   auto len = [&](int a, int b) { return (body.at(0, a) - body.at(0, b)).norm(); };
   const float chain =
@@ -92,7 +92,7 @@ INSTANTIATE_TEST_SUITE_P(Humanoid3d, DeepMimicClip,
 TEST(DeepMimic, WalkersMoveTheWayTheirToesPoint) {
   for (const char* clip : {"walk", "zombie_walk", "stealthy_walk", "jog"}) {
     SCOPED_TRACE(clip);
-    const PoseSequence rig = read_deepmimic(motion(clip), character());
+    const PoseSequence rig = io::read_deepmimic(motion(clip), character());
     const int lt = rig.skeleton.index_of("left_toe"), rt = rig.skeleton.index_of("right_toe");
     const int la = rig.skeleton.index_of("left_ankle"), ra = rig.skeleton.index_of("right_ankle");
     Eigen::Vector3f travel = rig.at(rig.frames - 1, 0) - rig.at(0, 0);
@@ -155,7 +155,7 @@ class DeepMimicFiles : public test::MotionFilesTest {
  protected:
   void expect_input_error(const std::string& motion_path, const std::string& character_path,
                           std::initializer_list<std::string> parts) {
-    test::expect_input_error([&] { read_deepmimic(motion_path, character_path); }, parts);
+    test::expect_input_error([&] { io::read_deepmimic(motion_path, character_path); }, parts);
   }
   // A real clip with one frame changed by `edit`.
   std::string edited_walk(const std::string& name, const std::function<void(json&)>& edit) {
@@ -167,7 +167,7 @@ class DeepMimicFiles : public test::MotionFilesTest {
 
 TEST_F(DeepMimicFiles, HandComputedForwardKinematics) {
   const PoseSequence s =
-      read_deepmimic(write("tiny_walk.txt", tiny_motion().dump()), write("tiny.txt", tiny_character().dump()));
+      io::read_deepmimic(write("tiny_walk.txt", tiny_motion().dump()), write("tiny.txt", tiny_character().dump()));
   ASSERT_EQ(s.joints(), 5);
   EXPECT_EQ(s.skeleton.joints(), (std::vector<std::string>{"root", "neck", "elbow", "wrist", "head_top"}));
   EXPECT_EQ(s.skeleton.parents(), (std::vector<int>{-1, 0, 1, 2, 1}));
@@ -195,7 +195,7 @@ TEST_F(DeepMimicFiles, HandComputedForwardKinematics) {
 TEST_F(DeepMimicFiles, RealCharacterSitesSitOnItsBodies) {
   // humanoid3d: the head sphere (diameter 0.205) is 0.175 above the neck joint; the foot box
   // (0.177 x 0.055 x 0.09) is centred at (0.045, -0.0225, 0) from the ankle.
-  const PoseSequence s = read_deepmimic(write("humanoid3d_rest.txt", R"({"Frames": [[0.1, 0, 1, 0, 1, 0, 0, 0,
+  const PoseSequence s = io::read_deepmimic(write("humanoid3d_rest.txt", R"({"Frames": [[0.1, 0, 1, 0, 1, 0, 0, 0,
       1, 0, 0, 0,  1, 0, 0, 0,  1, 0, 0, 0,  0,  1, 0, 0, 0,  1, 0, 0, 0,  0,
       1, 0, 0, 0,  0,  1, 0, 0, 0,  1, 0, 0, 0,  0]]})"),
                                         character());
@@ -264,10 +264,10 @@ TEST_F(DeepMimicFiles, MalformedCharacterIsAnError) {
 }
 
 TEST(DeepMimicMapping, TableNamesOnlyRigJointsAndWeightsSumToOne) {
-  const PoseSequence rig = read_deepmimic(motion("walk"), character());
-  const RigMapping m = deepmimic_mapping();
+  const PoseSequence rig = io::read_deepmimic(motion("walk"), character());
+  const io::RigMapping m = io::deepmimic_mapping();
   ASSERT_NO_FATAL_FAILURE(test::expect_mapping_names_rig_joints(m, rig.skeleton));
-  const PoseSequence b = map_to_h36m(rig, m);
+  const PoseSequence b = io::map_to_h36m(rig, m);
   for (int64_t t = 0; t < b.frames; ++t) {  // upright walker: the head chain goes up
     EXPECT_GT(b.at(t, kNeckNose).y(), b.at(t, kThorax).y() + 0.05f);
     EXPECT_GT(b.at(t, kHeadTop).y(), b.at(t, kNeckNose).y() + 0.05f);

@@ -13,7 +13,7 @@
 #include <set>
 #include <thread>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/file_lock.h"
 #include "tests/support/test_support.h"
 

@@ -11,9 +11,9 @@
 #include <iterator>
 #include <map>
 
-#include "io/detail/pickle.h"
-#include "io/error.h"
-#include "io/h36m.h"
+#include "io/mocap/detail/pickle.h"
+#include "io/core/error.h"
+#include "io/mocap/h36m.h"
 #include "tests/support/motion_checks.h"
 #include "tests/support/test_support.h"
 
@@ -106,7 +106,7 @@ void expect_exact_takes(const std::vector<PoseSequence>& seqs, const std::string
     int mismatches = 0;
     for (int t = 0; t < e.frames; ++t)
       for (int j = 0; j < 17; ++j) {
-        const int p = kH36m17From32[j];
+        const int p = io::kH36m17From32[j];
         // (x, y, z) z-up → (x, z, −y) y-up.
         const Eigen::Vector3f want(h36m_value(e.code, t, p, 0), h36m_value(e.code, t, p, 2), -h36m_value(e.code, t, p, 1));
         if (s.at(t, j) != want && ++mismatches < 5)
@@ -126,7 +126,7 @@ std::vector<uint8_t> slurp(const std::string& path) {
 TEST(H36mNpz, ReadsSavezCompressedFileExactly) {
   TempDir tmp;
   const std::string path = fixture(tmp, "savez");
-  expect_exact_takes(read_h36m_npz(path), path);
+  expect_exact_takes(io::read_h36m_npz(path), path);
 }
 
 TEST(H36mNpz, ReadsEveryPickleProtocolExactly) {
@@ -134,66 +134,66 @@ TEST(H36mNpz, ReadsEveryPickleProtocolExactly) {
   for (const char* mode : {"proto2", "proto3", "proto4", "proto5"}) {
     SCOPED_TRACE(mode);
     const std::string path = fixture(tmp, mode);
-    expect_exact_takes(read_h36m_npz(path), path);
+    expect_exact_takes(io::read_h36m_npz(path), path);
   }
 }
 
 TEST(H36mNpz, ReadsNumpy2ModuleNames) {
   TempDir tmp;
   const std::string path = fixture(tmp, "numpy2");
-  expect_exact_takes(read_h36m_npz(path), path);
+  expect_exact_takes(io::read_h36m_npz(path), path);
 }
 
 TEST(H36mNpz, ActionLabelDropsTakeNumberOnly) {
-  EXPECT_EQ(h36m_action_label("Walking 1"), "Walking");
-  EXPECT_EQ(h36m_action_label("SittingDown 2"), "SittingDown");
-  EXPECT_EQ(h36m_action_label("WalkingDog"), "WalkingDog");
-  EXPECT_EQ(h36m_action_label("WalkDog 1"), "WalkDog");
-  EXPECT_EQ(h36m_action_label("Posing"), "Posing");
-  EXPECT_EQ(h36m_action_label("S1"), "S1");
-  EXPECT_EQ(h36m_action_label(" 1"), " 1");
+  EXPECT_EQ(io::h36m_action_label("Walking 1"), "Walking");
+  EXPECT_EQ(io::h36m_action_label("SittingDown 2"), "SittingDown");
+  EXPECT_EQ(io::h36m_action_label("WalkingDog"), "WalkingDog");
+  EXPECT_EQ(io::h36m_action_label("WalkDog 1"), "WalkDog");
+  EXPECT_EQ(io::h36m_action_label("Posing"), "Posing");
+  EXPECT_EQ(io::h36m_action_label("S1"), "S1");
+  EXPECT_EQ(io::h36m_action_label(" 1"), " 1");
 }
 
 TEST(H36mNpz, TruncatedPickleIsInputErrorNamingFile) {
   TempDir tmp;
   const std::string path = fixture(tmp, "truncated");
-  expect_input_error([&] { read_h36m_npz(path); }, {path, "positions_3d", "truncated"});
+  expect_input_error([&] { io::read_h36m_npz(path); }, {path, "positions_3d", "truncated"});
 }
 
 TEST(H36mNpz, ForbiddenGlobalIsRefusedByNameAndNeverRun) {
   TempDir tmp;
   const std::string marker = tmp.file("pwned");
   const std::string path = fixture(tmp, "evil", "touch " + marker);
-  expect_input_error([&] { read_h36m_npz(path); }, {path, "forbidden global 'os.system'"});
+  expect_input_error([&] { io::read_h36m_npz(path); }, {path, "forbidden global 'os.system'"});
   EXPECT_FALSE(fs::exists(marker));
 }
 
 TEST(H36mNpz, WrongShapeIsInputErrorNamingKey) {
   TempDir tmp;
   const std::string path = fixture(tmp, "shape");
-  expect_input_error([&] { read_h36m_npz(path); }, {path, "['S5']['WalkDog 1']", "(2, 17, 3)", "(frames, 32, 3)"});
+  expect_input_error([&] { io::read_h36m_npz(path); }, {path, "['S5']['WalkDog 1']", "(2, 17, 3)", "(frames, 32, 3)"});
 }
 
 TEST(H36mNpz, IntegerDtypeIsInputErrorNamingKey) {
   TempDir tmp;
   const std::string path = fixture(tmp, "int");
-  expect_input_error([&] { read_h36m_npz(path); }, {path, "['S1']['Walking']", "<i8", "float"});
+  expect_input_error([&] { io::read_h36m_npz(path); }, {path, "['S1']['Walking']", "<i8", "float"});
 }
 
 TEST(H36mNpz, MissingKeyIsInputErrorNamingFileAndKey) {
   TempDir tmp;
   const std::string path = fixture(tmp, "nokey");
-  expect_input_error([&] { read_h36m_npz(path); }, {path, "'positions_3d'"});
+  expect_input_error([&] { io::read_h36m_npz(path); }, {path, "'positions_3d'"});
 }
 
 TEST(H36mNpz, PlainArrayIsInputError) {
   TempDir tmp;
   const std::string path = fixture(tmp, "plain");
-  expect_input_error([&] { read_h36m_npz(path); }, {path, "positions_3d", "pickled dict"});
+  expect_input_error([&] { io::read_h36m_npz(path); }, {path, "positions_3d", "pickled dict"});
 }
 
 TEST(H36mNpz, MissingFileIsInputErrorNamingFile) {
-  expect_input_error([] { read_h36m_npz("/nonexistent/data_3d_h36m.npz"); }, {"/nonexistent/data_3d_h36m.npz"});
+  expect_input_error([] { io::read_h36m_npz("/nonexistent/data_3d_h36m.npz"); }, {"/nonexistent/data_3d_h36m.npz"});
 }
 
 // The dict values of fixture mode "pickleN", checked through the tree.

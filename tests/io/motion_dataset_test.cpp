@@ -9,9 +9,9 @@
 
 namespace fs = std::filesystem;
 
-#include "io/bvh.h"
-#include "io/error.h"
-#include "io/motion_dataset.h"
+#include "io/mocap/bvh.h"
+#include "io/core/error.h"
+#include "io/mocap/motion_dataset.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -35,20 +35,20 @@ class MotionDatasetTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     tmp_ = new test::TempDir;
-    data_ = new MotionDataset(build_dataset(read_dataset_options(write_config(*tmp_, kSources))));
+    data_ = new io::MotionDataset(io::build_dataset(io::read_dataset_options(write_config(*tmp_, kSources))));
   }
   static void TearDownTestSuite() {
     delete data_;
     delete tmp_;
   }
   static test::TempDir* tmp_;
-  static MotionDataset* data_;
+  static io::MotionDataset* data_;
 };
 test::TempDir* MotionDatasetTest::tmp_ = nullptr;
-MotionDataset* MotionDatasetTest::data_ = nullptr;
+io::MotionDataset* MotionDatasetTest::data_ = nullptr;
 
 TEST_F(MotionDatasetTest, CmuTakesAreDedupedAndLabelled) {
-  const MotionDataset& d = *data_;
+  const io::MotionDataset& d = *data_;
   int amc_01_01 = 0, bvh_01_01 = 0;
   for (const auto& c : d.clips) {
     amc_01_01 += c.path.find("01_01.amc") != std::string::npos;
@@ -86,16 +86,16 @@ TEST_F(MotionDatasetTest, SplitSharesNoSubjectOrClip) {
 }
 
 TEST_F(MotionDatasetTest, WindowsStayInsideTheirClipAndMatchARecomputation) {
-  const MotionDataset& d = *data_;
+  const io::MotionDataset& d = *data_;
   for (size_t i = 0; i < d.train_clip.size(); ++i)
     ASSERT_LE(d.train_start[i] + d.window, d.clips[d.train_clip[i]].frames);
   // Recompute one Bandai window independently: read, map, resample, canonicalise at its start.
   size_t w = 0;
   while (w < d.train_clip.size() && d.clips[d.train_clip[w]].source != "bandai") ++w;
   ASSERT_LT(w, d.train_clip.size());
-  const DatasetClip& clip = d.clips[d.train_clip[w]];
-  const PoseSequence rig = read_bvh(clip.path);
-  const PoseSequence body = resample(to_h36m(rig), 25.0);
+  const io::DatasetClip& clip = d.clips[d.train_clip[w]];
+  const PoseSequence rig = io::read_bvh(clip.path);
+  const PoseSequence body = resample(io::to_h36m(rig), 25.0);
   const CanonicalTransform c = canonical_transform(body, d.train_start[w], {});
   const float* window = d.train.data() + w * d.window * 17 * 3;
   for (int t = 0; t < d.window; ++t)
@@ -112,7 +112,7 @@ TEST_F(MotionDatasetTest, WindowsStayInsideTheirClipAndMatchARecomputation) {
 }
 
 TEST_F(MotionDatasetTest, StatisticsComeFromTrainingWindowsOnly) {
-  const MotionDataset& d = *data_;
+  const io::MotionDataset& d = *data_;
   ASSERT_EQ(d.mean.size(), 51u);
   const size_t frames = d.train.size() / 51;
   for (int k : {0, 4, 31, 50}) {
@@ -125,8 +125,8 @@ TEST_F(MotionDatasetTest, StatisticsComeFromTrainingWindowsOnly) {
 }
 
 TEST_F(MotionDatasetTest, SaveLoadRoundTripIsExact) {
-  save_dataset(*data_, tmp_->file("d.npz"));
-  const MotionDataset r = load_dataset(tmp_->file("d.npz"));
+  io::save_dataset(*data_, tmp_->file("d.npz"));
+  const io::MotionDataset r = io::load_dataset(tmp_->file("d.npz"));
   EXPECT_EQ(r.train, data_->train);
   EXPECT_EQ(r.test, data_->test);
   EXPECT_EQ(r.train_start, data_->train_start);
@@ -136,14 +136,14 @@ TEST_F(MotionDatasetTest, SaveLoadRoundTripIsExact) {
   ASSERT_EQ(r.clips.size(), data_->clips.size());
   EXPECT_EQ(r.clips[5].path, data_->clips[5].path);
   EXPECT_EQ(r.config_text, data_->config_text);
-  EXPECT_NE(summary_table(r).find("| **total** |"), std::string::npos);
+  EXPECT_NE(io::summary_table(r).find("| **total** |"), std::string::npos);
 }
 
 TEST(MotionDatasetConfig, ErrorsNameFileAndField) {
   test::TempDir tmp;
   auto expect_config_error = [&](const std::string& body, const std::string& part) {
     try {
-      read_dataset_options(write_config(tmp, body));
+      io::read_dataset_options(write_config(tmp, body));
       FAIL() << body;
     } catch (const Error& e) {
       EXPECT_EQ(e.code(), ErrorCode::kConfig);
@@ -160,17 +160,17 @@ TEST(MotionDatasetConfig, ErrorsNameFileAndField) {
   expect_config_error("window: [\n", "line");
   std::ofstream(tmp.file("walk.bvh")) << "x";
   const std::string odd_path = fs::path(tmp.file("walk.bvh")).lexically_relative(test::data_dir()).string();
-  const DatasetOptions odd = read_dataset_options(
+  const io::DatasetOptions odd = io::read_dataset_options(
       write_config(tmp, "sources: [{name: a, path: " + odd_path + ", extension: .bvh, labels: cmu_index}]\n"));
   try {
-    build_dataset(odd);
+    io::build_dataset(odd);
     FAIL();
   } catch (const Error& e) {
     EXPECT_EQ(e.code(), ErrorCode::kInput);
     EXPECT_NE(std::string(e.what()).find("cmu_index"), std::string::npos) << e.what();
   }
-  const DatasetOptions missing = read_dataset_options(write_config(tmp, "sources: [{name: a, path: nowhere, extension: .bvh}]\n"));
-  EXPECT_THROW(build_dataset(missing), Error);
+  const io::DatasetOptions missing = io::read_dataset_options(write_config(tmp, "sources: [{name: a, path: nowhere, extension: .bvh}]\n"));
+  EXPECT_THROW(io::build_dataset(missing), Error);
 }
 
 TEST(MotionDatasetConfig, ManifestListsTheFiles) {
@@ -181,14 +181,14 @@ TEST(MotionDatasetConfig, ManifestListsTheFiles) {
                                          "cmu_mocap/bvh_cgspeed/131_03.bvh  # hop\n";
   std::ofstream(tmp.file("bad.txt")) << "cmu_mocap/bvh_cgspeed/nothere.bvh\n";
   auto config = [&](const std::string& list) {
-    return read_dataset_options(write_config(tmp, "sources: [{name: m, manifest: " + relative(tmp.file(list)) +
+    return io::read_dataset_options(write_config(tmp, "sources: [{name: m, manifest: " + relative(tmp.file(list)) +
                                                       ", extension: .bvh, labels: cmu_index, split_by: clip}]\n"));
   };
-  const MotionDataset d = build_dataset(config("list.txt"));
+  const io::MotionDataset d = io::build_dataset(config("list.txt"));
   ASSERT_EQ(d.clips.size(), 2u);
   EXPECT_EQ(d.clips[1].action, "jump");
   try {
-    build_dataset(config("bad.txt"));
+    io::build_dataset(config("bad.txt"));
     FAIL();
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("line 1"), std::string::npos) << e.what();
@@ -197,19 +197,19 @@ TEST(MotionDatasetConfig, ManifestListsTheFiles) {
 
 TEST(MotionDatasetConfig, ShippedConfigsLoad) {
   for (const char* name : {"cmu.yaml", "all.yaml"}) {
-    const DatasetOptions o = read_dataset_options(std::string(REENACT_SOURCE_DIR) + "/configs/motion/" + name);
+    const io::DatasetOptions o = io::read_dataset_options(std::string(REENACT_SOURCE_DIR) + "/configs/motion/" + name);
     EXPECT_EQ(o.window, 51);
     EXPECT_EQ(o.fps, 25.0);
   }
 }
 
 TEST(CmuActions, DescriptionsMapToClasses) {
-  EXPECT_EQ(cmu_action_class("walk on uneven terrain"), "walk");
-  EXPECT_EQ(cmu_action_class("basketball - forward dribble"), "basketball");
-  EXPECT_EQ(cmu_action_class("dance - expressive arms, pirouette"), "dance");
-  EXPECT_EQ(cmu_action_class("punch/strike"), "punch");
-  EXPECT_EQ(cmu_action_class("playground - forward jumps, turn around"), "jump");
-  EXPECT_EQ(cmu_action_class("Unknown"), "other");
+  EXPECT_EQ(io::cmu_action_class("walk on uneven terrain"), "walk");
+  EXPECT_EQ(io::cmu_action_class("basketball - forward dribble"), "basketball");
+  EXPECT_EQ(io::cmu_action_class("dance - expressive arms, pirouette"), "dance");
+  EXPECT_EQ(io::cmu_action_class("punch/strike"), "punch");
+  EXPECT_EQ(io::cmu_action_class("playground - forward jumps, turn around"), "jump");
+  EXPECT_EQ(io::cmu_action_class("Unknown"), "other");
 }
 
 }  // namespace

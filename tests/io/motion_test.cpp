@@ -5,20 +5,20 @@
 #include <Eigen/Geometry>
 #include <cmath>
 
-#include "io/bvh.h"
-#include "io/error.h"
-#include "io/motion.h"
-#include "io/rig_mapping.h"
+#include "io/mocap/bvh.h"
+#include "io/core/error.h"
+#include "io/core/motion.h"
+#include "io/mocap/rig_mapping.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
 namespace {
 
 PoseSequence body(const std::string& rel, double fps = 0) {
-  BvhOptions o;
+  io::BvhOptions o;
   o.fps = fps;
-  const PoseSequence rig = read_bvh(test::data_file(rel), o);
-  return map_to_h36m(rig, find_rig_mapping(rig.skeleton));
+  const PoseSequence rig = io::read_bvh(test::data_file(rel), o);
+  return io::map_to_h36m(rig, io::find_rig_mapping(rig.skeleton));
 }
 
 TEST(Resample, KeepsDurationAndHitsSourceFrames) {

@@ -5,9 +5,9 @@
 #include <filesystem>
 #include <fstream>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/npz.h"
-#include "io/pose_sequence.h"
+#include "io/core/pose_sequence.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {

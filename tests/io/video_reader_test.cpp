@@ -8,8 +8,8 @@
 #include <opencv2/imgproc.hpp>
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/error.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::io {

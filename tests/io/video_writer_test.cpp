@@ -6,8 +6,8 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/video_reader.h"
-#include "io/video_writer.h"
+#include "io/video/video_reader.h"
+#include "io/video/video_writer.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::io {

@@ -9,7 +9,7 @@
 #include <sstream>
 
 #include "io/npz.h"
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {

@@ -198,7 +198,7 @@ TEST(BadInputMatrix, EveryCaseFailsWithItsCodeAMessageAndNoOutput) {
     {
       std::istringstream lines(r.err);
       for (std::string line; std::getline(lines, line);)
-        if (msg.empty() || (line.find("error") != std::string::npos && msg.find("error") == std::string::npos)) msg = line;
+        if (msg.empty() || line.rfind("reenact: ", 0) == 0) msg = line;
     }
     for (const auto& [from, to] : std::vector<std::pair<std::string, std::string>>{{f.d, "{D}"}, {o, "{O}"}, {source, "{S}"}})
       for (size_t at; (at = msg.find(from)) != std::string::npos;) msg.replace(at, from.size(), to);

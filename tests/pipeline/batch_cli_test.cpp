@@ -14,10 +14,10 @@
 #include <fstream>
 #include <thread>
 
-#include "io/error.h"
-#include "io/pose_sequence.h"
-#include "io/frame.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/core/pose_sequence.h"
+#include "io/video/frame.h"
+#include "io/video/video_reader.h"
 #include "pipeline/batch/batch_jobs.h"
 #include "pipeline/batch/batch_runner.h"
 #include "tests/support/test_support.h"

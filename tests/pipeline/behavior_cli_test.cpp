@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "io/npz.h"
-#include "io/pose_sequence.h"
+#include "io/core/pose_sequence.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {

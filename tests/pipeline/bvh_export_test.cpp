@@ -10,10 +10,10 @@
 #include <filesystem>
 #include <fstream>
 
-#include "io/bvh.h"
-#include "io/bvh_writer.h"
-#include "io/motion.h"
-#include "io/motion_file.h"
+#include "io/mocap/bvh.h"
+#include "io/mocap/bvh_writer.h"
+#include "io/core/motion.h"
+#include "io/mocap/motion_file.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -74,9 +74,9 @@ Errors blender_errors(const std::string& bvh, const PoseSequence& expected, doub
 }
 
 Errors reader_errors(const std::string& bvh, const PoseSequence& expected) {
-  BvhOptions read;
+  io::BvhOptions read;
   read.unit = "cm";
-  const PoseSequence back = to_h36m(read_bvh(bvh, read));
+  const PoseSequence back = io::to_h36m(io::read_bvh(bvh, read));
   Errors e;
   for (int64_t t = 0; t < expected.frames; ++t)
     for (int k = 0; k < h36m::kCount; ++k) {
@@ -89,9 +89,9 @@ Errors reader_errors(const std::string& bvh, const PoseSequence& expected) {
 
 // The sequence `motion convert` reads for an input, as the writer normalises it.
 PoseSequence normalized_input(const std::string& file, double fps) {
-  PoseSequence body = to_h36m(read_motion_file(file, {}).at(0));
+  PoseSequence body = io::to_h36m(io::read_motion_file(file, {}).at(0));
   if (fps > 0) body = resample(body, fps);
-  return bvh_normalized(body);
+  return io::bvh_normalized(body);
 }
 
 struct Sequences {
@@ -169,14 +169,14 @@ TEST(BvhExport, BehaviorTransferAndSampleWriteBvhBesideTheNpz) {
                    shell_quote(dir.file("t.npz")) + " --bvh " + shell_quote(dir.file("t.bvh")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const PoseSequence result = load_pose_sequence(dir.file("t.npz"));
-  EXPECT_LT(reader_errors(dir.file("t.bvh"), bvh_normalized(result)).max_m, 0.001);
+  EXPECT_LT(reader_errors(dir.file("t.bvh"), io::bvh_normalized(result)).max_m, 0.001);
 
   r = reenact("behavior sample --target " + shell_quote(track) + " -n 2 -o " + shell_quote(dir.file("s.npz")) +
               " --bvh " + shell_quote(dir.file("s.bvh")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_TRUE(fs::exists(dir.file("s_0.bvh")));
   EXPECT_TRUE(fs::exists(dir.file("s_1.bvh")));
-  EXPECT_LT(reader_errors(dir.file("s_0.bvh"), bvh_normalized(load_pose_sequence(dir.file("s.npz")))).max_m, 0.001);
+  EXPECT_LT(reader_errors(dir.file("s_0.bvh"), io::bvh_normalized(load_pose_sequence(dir.file("s.npz")))).max_m, 0.001);
 
   // A --bvh that is not a .bvh fails before any work, writing nothing.
   r = reenact("behavior transfer --source " + shell_quote(source) + " --target " + shell_quote(track) + " -o " +

@@ -12,10 +12,10 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/video_reader.h"
-#include "io/video_writer.h"
-#include "pipeline/camera_motion.h"
-#include "pipeline/clean_plate.h"
+#include "io/video/video_reader.h"
+#include "io/video/video_writer.h"
+#include "pipeline/transfer/camera_motion.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "pipeline/transfer/backdrop.h"
 #include "pipeline/transfer/tracked_video.h"
 #include "pose/pose_models.h"

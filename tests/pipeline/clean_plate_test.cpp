@@ -6,9 +6,9 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
-#include "io/video_reader.h"
-#include "pipeline/clean_plate.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::pipeline {

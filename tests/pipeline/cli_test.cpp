@@ -12,8 +12,8 @@
 #include <thread>
 #include <opencv2/imgcodecs.hpp>
 
-#include "io/video_reader.h"
-#include "pipeline/progress.h"
+#include "io/video/video_reader.h"
+#include "pipeline/process/progress.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -57,7 +57,7 @@ TEST(Cli, InfoOfSeveralFilesPrintsAnArray) {
 }
 
 TEST(Cli, RunsAtensAvx512KernelsWhereTheCpuHasThemUnlessTold) {
-  // Debian's libtorch 1.13 would run its AVX2 kernels there (pipeline/process_settings.h).
+  // Debian's libtorch 1.13 would run its AVX2 kernels there (pipeline/process/process_settings.h).
   const std::string cmd = shell_quote(REENACT_BINARY) + " --log-level debug info " + shell_quote(test::vtest_avi());
   const auto chosen = run_command("env -u ATEN_CPU_CAPABILITY " + cmd);
   ASSERT_EQ(chosen.exit_code, 0) << chosen.err;

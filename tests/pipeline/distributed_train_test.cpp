@@ -14,8 +14,8 @@
 
 #include "appearance/appearance_model.h"
 #include "behavior/behavior_model.h"
-#include "io/error.h"
-#include "pipeline/distributed.h"
+#include "io/core/error.h"
+#include "training/distributed.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::pipeline {
@@ -261,17 +261,17 @@ TEST(DistributedTraining, AppearanceTimeBudgetStopsEveryProcessAtTheSameStep) {
 }
 
 TEST(DistributedTraining, LaunchVariables) {
-  EXPECT_EQ(first_slurm_host("node[03-05,9],gpu1"), "node03");
-  EXPECT_EQ(first_slurm_host("gpu1,gpu2"), "gpu1");
-  EXPECT_EQ(first_slurm_host("vm"), "vm");
+  EXPECT_EQ(training::first_slurm_host("node[03-05,9],gpu1"), "node03");
+  EXPECT_EQ(training::first_slurm_host("gpu1,gpu2"), "gpu1");
+  EXPECT_EQ(training::first_slurm_host("vm"), "vm");
   for (const char* v : {"WORLD_SIZE", "RANK", "MASTER_ADDR", "MASTER_PORT", "SLURM_NTASKS", "SLURM_PROCID",
                         "SLURM_JOB_NODELIST", "SLURM_NODELIST"})
     unsetenv(v);
-  EXPECT_FALSE(distributed_env().has_value());
+  EXPECT_FALSE(training::distributed_env().has_value());
   setenv("SLURM_NTASKS", "4", 1);
   setenv("SLURM_PROCID", "2", 1);
   setenv("SLURM_JOB_NODELIST", "n[07-08]", 1);
-  auto e = distributed_env();
+  auto e = training::distributed_env();
   ASSERT_TRUE(e.has_value());
   EXPECT_EQ(e->rank, 2);
   EXPECT_EQ(e->world, 4);
@@ -281,15 +281,15 @@ TEST(DistributedTraining, LaunchVariables) {
   setenv("WORLD_SIZE", "2", 1);  // torchrun's variables win
   setenv("RANK", "1", 1);
   setenv("MASTER_PORT", "29999", 1);
-  e = distributed_env();
+  e = training::distributed_env();
   EXPECT_EQ(e->source, "torchrun");
   EXPECT_EQ(e->rank, 1);
   EXPECT_EQ(e->master_port, 29999);
   setenv("RANK", "2", 1);
-  EXPECT_THROW(distributed_env(), Error);
+  EXPECT_THROW(training::distributed_env(), Error);
   setenv("WORLD_SIZE", "1", 1);
   setenv("RANK", "0", 1);
-  EXPECT_FALSE(distributed_env().has_value()) << "a world of one is one process";
+  EXPECT_FALSE(training::distributed_env().has_value()) << "a world of one is one process";
   for (const char* v : {"WORLD_SIZE", "RANK", "MASTER_PORT", "SLURM_NTASKS", "SLURM_PROCID", "SLURM_JOB_NODELIST"})
     unsetenv(v);
 }

@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <fstream>
 
-#include "io/pose_sequence.h"
-#include "io/video_reader.h"
+#include "io/core/pose_sequence.h"
+#include "io/video/video_reader.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {

@@ -1,6 +1,6 @@
 // Skeleton render: camera maths against hand-computed pixels, name heuristics, and a real rendered
 // and decoded video of a hand-built H36M-17 figure walking 2 m along +x.
-#include "pipeline/skeleton_render.h"
+#include "pipeline/render/skeleton_render.h"
 
 #include <gtest/gtest.h>
 
@@ -10,8 +10,8 @@
 #include <functional>
 #include <opencv2/core.hpp>
 
-#include "io/error.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::pipeline {

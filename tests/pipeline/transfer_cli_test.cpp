@@ -21,7 +21,7 @@
 
 #include "appearance/person_crop.h"
 #include "io/npz.h"
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "tests/pipeline/transfer_clips.h"
 #include "tests/support/test_support.h"
 
@@ -89,7 +89,8 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   const fs::path cache_tracks = fs::path(c.cache) / "reenact" / "tracks";
   std::string plate_path;
   for (const auto& e : fs::directory_iterator(cache_tracks))
-    if (e.path().string().find(".plate.png") != std::string::npos) plate_path = e.path().string();
+    if (e.path().string().find(".plate-") != std::string::npos && e.path().extension() == ".png")
+      plate_path = e.path().string();
   ASSERT_FALSE(plate_path.empty());
   const cv::Mat plate = cv::imread(plate_path);
   const json data = debug_data(dbg);
@@ -176,13 +177,14 @@ TEST(TransferCli, HandHeldTargetKeepsItsCameraInTheOutput) {
   std::string track, plate_path;
   for (const auto& e : fs::directory_iterator(fs::path(c.cache) / "reenact" / "tracks")) {
     const std::string p = e.path().string();
-    if (p.find(".plate.png") != std::string::npos) plate_path = p;
+    if (p.find(".plate-") != std::string::npos && p.substr(p.size() - 4) == ".png") plate_path = p;
   }
   ASSERT_FALSE(plate_path.empty());
   for (const auto& e : fs::directory_iterator(fs::path(c.cache) / "reenact" / "tracks")) {
     const std::string p = e.path().string();
     if (p.size() > 4 && p.substr(p.size() - 4) == ".npz" && p.find(".camera.") == std::string::npos &&
-        p.find(plate_path.substr(0, plate_path.size() - 10)) == 0)
+        p.find(".plate-") == std::string::npos && p.find(".masks.") == std::string::npos &&
+        p.find(plate_path.substr(0, plate_path.find(".plate-"))) == 0)
       track = p;
   }
   ASSERT_FALSE(track.empty());

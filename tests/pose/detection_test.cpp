@@ -4,7 +4,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/anchors.h"
 #include "pose/detection.h"
 

@@ -13,7 +13,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "io/npz.h"
 #include "pose/detail/graph_attr.h"
 #include "pose/graph_model.h"

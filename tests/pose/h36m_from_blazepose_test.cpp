@@ -3,7 +3,7 @@
 // the documented fractions; the same in 2D; visibility is the minimum over the sources.
 #include <gtest/gtest.h>
 
-#include "io/skeleton.h"
+#include "io/core/skeleton.h"
 #include "pose/h36m_from_blazepose.h"
 
 namespace reenact::pose {

@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/landmarks.h"
 
 namespace reenact::pose {

@@ -6,7 +6,7 @@
 #include <Eigen/Geometry>
 #include <random>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/lifting.h"
 
 namespace reenact::pose {

@@ -9,7 +9,7 @@
 
 #include <yaml-cpp/yaml.h>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/one_euro.h"
 
 namespace reenact::pose {

@@ -8,7 +8,7 @@
 
 #include <opencv2/core.hpp>
 
-#include "io/error.h"
+#include "io/core/error.h"
 #include "pose/roi.h"
 
 namespace reenact::pose {

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <optional>
 
-#include "io/video_reader.h"
+#include "io/video/video_reader.h"
 #include "pose/pose_models.h"
 #include "pose/sides.h"
 #include "tests/support/test_support.h"

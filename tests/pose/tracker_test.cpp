@@ -11,8 +11,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
-#include "io/error.h"
-#include "io/video_reader.h"
+#include "io/core/error.h"
+#include "io/video/video_reader.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_config.h"
 #include "pose/pose_track.h"

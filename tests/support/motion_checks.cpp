@@ -5,7 +5,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "io/error.h"
+#include "io/core/error.h"
 
 namespace reenact::test {
 
@@ -78,9 +78,9 @@ BodyFacts body_facts(const PoseSequence& rig, const PoseSequence& body, const Fo
   return r;
 }
 
-void expect_mapping_names_rig_joints(const RigMapping& mapping, const Skeleton& rig) {
+void expect_mapping_names_rig_joints(const io::RigMapping& mapping, const Skeleton& rig) {
   ASSERT_EQ(mapping.joints.size(), static_cast<size_t>(h36m::kCount));
-  for (const JointRecipe& r : mapping.joints) {
+  for (const io::JointRecipe& r : mapping.joints) {
     float sum = 0;
     for (const auto& [name, w] : r.terms) {
       EXPECT_GE(rig.index_of(name), 0) << name;

@@ -14,9 +14,9 @@
 #include <string>
 #include <vector>
 
-#include "io/pose_sequence.h"
-#include "io/rig_mapping.h"
-#include "io/skeleton.h"
+#include "io/core/pose_sequence.h"
+#include "io/mocap/rig_mapping.h"
+#include "io/core/skeleton.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::test {
@@ -47,7 +47,7 @@ BodyFacts body_facts(const PoseSequence& rig, const PoseSequence& body, const Fo
 
 // Every term of the mapping names a joint of `rig` and each H36M joint's weights sum to one. Fatal
 // (ASSERT) when the table does not have 17 entries: call it inside ASSERT_NO_FATAL_FAILURE.
-void expect_mapping_names_rig_joints(const RigMapping& mapping, const Skeleton& rig);
+void expect_mapping_names_rig_joints(const io::RigMapping& mapping, const Skeleton& rig);
 
 // Runs `read`, expects Error(kInput) whose message has every part.
 void expect_input_error(const std::function<void()>& read, std::initializer_list<std::string> parts);
