@@ -187,6 +187,7 @@ VideoTrack track_video(const std::string& video, const TrackOptions& o, const Tr
       return std::nullopt;
     }
     if (o.strict && v.integrity.damaged()) throw_damaged(o, video, v.integrity.describe());  // seen when it was tracked
+    if (v.integrity.damaged()) spdlog::warn("'{}': {}", video, v.integrity.describe());  // as a fresh read warns
     spdlog::info("{} '{}': pose track from the cache ({})", o.what, video, npz_path.string());
     return v;
   };

@@ -30,3 +30,7 @@ set_tests_properties(test_data_manifest PROPERTIES LABELS docs)
 # scripts/appearance/eval_table.py makes of the committed JSON (REENACT_UPDATE_DOCS=1 rewrites both).
 add_test(NAME docs_generated_current COMMAND ${CMAKE_SOURCE_DIR}/scripts/docs/generate.sh --check $<TARGET_FILE:reenact>)
 set_tests_properties(docs_generated_current PROPERTIES LABELS docs)
+# The layout rules on the source tree (tests/layout/check_layout.py): one namespace per folder,
+# includes in one direction, no pose tracker outside pose/ (one track for every stage).
+add_test(NAME source_layout COMMAND /usr/bin/python3 ${CMAKE_SOURCE_DIR}/tests/layout/check_layout.py ${CMAKE_SOURCE_DIR})
+set_tests_properties(source_layout PROPERTIES LABELS docs)

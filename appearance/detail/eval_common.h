@@ -15,10 +15,10 @@
 #include "pose/graph_model.h"
 
 namespace reenact::appearance {
-
 class Renderer;
+}  // namespace reenact::appearance
 
-namespace detail {
+namespace reenact::appearance::detail {
 
 // MoveNet-thunder on one crop: the 17 COCO keypoints as (x, y) in the crop's pixels and score.
 // Error(kModel) if the model is missing or its input is not int32 [1, 256, 256, 3].
@@ -65,5 +65,4 @@ std::string json_string(const std::string& s);
 // The "swaps" array of to_json (swap_evaluation.cpp).
 std::string swaps_json(const std::vector<SwapScores>& swaps);
 
-}  // namespace detail
-}  // namespace reenact::appearance
+}  // namespace reenact::appearance::detail

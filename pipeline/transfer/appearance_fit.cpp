@@ -20,6 +20,20 @@ namespace reenact::pipeline {
 
 namespace fs = std::filesystem;
 
+appearance::PersonDataset fit_dataset(const pose::VideoTrack& track, int crop_size,
+                                      const std::function<void(int64_t done, int64_t total)>& progress) {
+  appearance::DatasetOptions d;
+  d.crop_size = crop_size;
+  d.held_out_fraction = 0.1;
+  d.gap_s = 0.3;
+  appearance::DatasetProgress p;
+  p.frame = [&progress](const std::string&, int64_t done, int64_t total) {
+    throw_if_interrupted();
+    if (progress) progress(done, total);
+  };
+  return appearance::build_person_dataset({track}, d, p);
+}
+
 FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallbacks& cb) {
   const auto t0 = std::chrono::steady_clock::now();
   FittedAppearance out;
@@ -68,16 +82,7 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
     if (const int stale = io::remove_stale_parts(out.path, 0); stale > 0)
       spdlog::info("removed {} part file(s) a killed fit left in the cache", stale);
   }
-  appearance::DatasetOptions d;
-  d.crop_size = model.resolution();
-  d.held_out_fraction = 0.1;
-  d.gap_s = 0.3;
-  appearance::DatasetProgress progress;
-  progress.frame = [&cb](const std::string&, int64_t done, int64_t total) {
-    throw_if_interrupted();
-    if (cb.dataset) cb.dataset(done, total);
-  };
-  const appearance::PersonDataset data = appearance::build_person_dataset({track}, d, progress);
+  const appearance::PersonDataset data = fit_dataset(track, model.resolution(), cb.dataset);
 
   appearance::TrainingOptions& t = model.options.training;
   t.steps = std::max(10, static_cast<int>(std::lround(r.minutes * 60 / r.seconds_per_step)));

@@ -19,6 +19,7 @@
 #include <string>
 
 #include "appearance/appearance_model.h"
+#include "appearance/person_dataset.h"
 #include "pose/video_track.h"
 
 namespace reenact::pipeline {
@@ -50,6 +51,12 @@ struct FitCallbacks {
   // About every 0.2 s while another process fits the same model: who, and for how long we waited.
   std::function<void(const std::string& holder, double seconds)> waiting;
 };
+
+// The fit's data: crops of `crop_size` along the target's track (the last 10 % held out after a
+// 0.3 s gap). The same crops `reenact appearance dataset --held-out 0.1 --gap 0.3` makes from the
+// same track settings. Error(kNoPerson) / Error(kInput) as build_person_dataset.
+appearance::PersonDataset fit_dataset(const pose::VideoTrack& track, int crop_size,
+                                      const std::function<void(int64_t done, int64_t total)>& progress = {});
 
 // Error(kNoPerson) / Error(kInput) as build_person_dataset (too few frames with a whole person).
 FittedAppearance fit_appearance(const AppearanceFitRequest& request, const FitCallbacks& callbacks = {});

@@ -26,6 +26,7 @@ if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
 fi
 
 work=$(mktemp -d /tmp/reenact-slurm.XXXXXX)
+export XDG_CACHE_HOME=$work/cache-first   # the jobs below cache into the test's folder, not ~/.cache
 host=$(hostname -s)
 export SLURM_CONF=$work/slurm.conf
 cleanup() {

@@ -8,8 +8,13 @@
 #include <fstream>
 #include <sstream>
 
+#include <opencv2/core.hpp>
+
+#include "appearance/person_dataset.h"
 #include "io/npz.h"
 #include "io/video/video_reader.h"
+#include "pipeline/transfer/appearance_fit.h"
+#include "pipeline/transfer/tracked_video.h"
 #include "tests/support/test_support.h"
 
 namespace reenact {
@@ -76,6 +81,51 @@ TEST(AppearanceCli, DatasetHoldsNumpyReadableCropsSplitByTimeWithAGap) {
       "print(d['images'].shape[1:], d['masks'].shape[1:], d['joints'].shape[1:], d['landmarks'].shape[1:],"
       " bool(t[h].min() - t[~h].max() >= 1.0), bool(d['masks'].mean() > 10))"));
   EXPECT_EQ(py.out, "(32, 32, 3) (32, 32) (17, 3) (33, 3) True True\n") << py.err;
+}
+
+// One track for every stage: the dataset command tracks the target as the transfer does (the
+// transfer finds that track in the cache), and the fit's crops along it are the command's crops;
+// with --pose-model lite the fit's crops follow the lite track.
+TEST(AppearanceCli, TheFitCropsAlongTheTransfersOwnTrackAsTheDatasetCommandDoes) {
+  test::TempDir tmp;
+  setenv("XDG_CACHE_HOME", tmp.file("cache").c_str(), 1);  // this process and the command it runs
+  const std::string target = std::string(REENACT_SOURCE_DIR) + "/demo/target_aerobics.mp4";
+  const auto r = run("appearance dataset " + shell_quote(target) + " --size 32 --held-out 0.1 --gap 0.3 -o " +
+                     shell_quote(tmp.file("d.npz")));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  pipeline::TrackingRequest request;
+  request.clean_plate = true;
+  request.what = "target";
+  const pipeline::TrackedVideo full = pipeline::track_video(target, request);
+  EXPECT_TRUE(full.pose.from_cache) << "the transfer's target track is the one the dataset command made";
+  const appearance::PersonDataset command = appearance::load_person_dataset(tmp.file("d.npz"));
+  const appearance::PersonDataset fit = pipeline::fit_dataset(full.pose, 32);
+  ASSERT_EQ(fit.frames.size(), command.frames.size());
+  ASSERT_GT(fit.frames.size(), 60u);
+  for (size_t i = 0; i < fit.frames.size(); ++i) {
+    const appearance::PersonFrame &a = fit.frames[i], &b = command.frames[i];
+    ASSERT_EQ(a.frame, b.frame);
+    EXPECT_EQ(a.held_out, b.held_out);
+    EXPECT_EQ(cv::norm(a.image, b.image, cv::NORM_INF), 0) << "crop " << i;
+    EXPECT_EQ(cv::norm(a.mask, b.mask, cv::NORM_INF), 0) << "mask " << i;
+    for (int j = 0; j < 17; ++j) EXPECT_NEAR((a.joints.px[j] - b.joints.px[j]).norm(), 0, 1e-4);
+  }
+
+  request.landmark_model = "lite";
+  const pipeline::TrackedVideo lite = pipeline::track_video(target, request);
+  EXPECT_FALSE(lite.pose.from_cache);
+  EXPECT_EQ(lite.pose.track.landmark_model, "blazepose-lite");
+  const appearance::PersonDataset fit_lite = pipeline::fit_dataset(lite.pose, 32);
+  ASSERT_FALSE(fit_lite.frames.empty());
+  double moved = 0;
+  for (const appearance::PersonFrame& f : fit_lite.frames) {
+    ASSERT_TRUE(lite.joints[f.frame].has_value());
+    const appearance::BodyKeypoints expected = appearance::to_crop(*lite.joints[f.frame], f.box, 32);
+    for (int j = 0; j < 17; ++j) EXPECT_NEAR((f.joints.px[j] - expected.px[j]).norm(), 0, 1e-3) << f.frame << " " << j;
+    for (const appearance::PersonFrame& g : fit.frames)
+      if (g.frame == f.frame) moved = std::max(moved, double((f.joints.px[0] - g.joints.px[0]).norm()));
+  }
+  EXPECT_GT(moved, 0.05) << "the lite track's crops are not the full track's";
 }
 
 // RVM's matte instead of BlazePose's mask: another mask of the same person (close in area and

@@ -13,3 +13,5 @@ target_sources(test_pose PRIVATE tracker_test.cpp)
 # The whole-track left/right decision with planted swaps on a real clip (tracks 220 frames).
 target_sources(test_pose PRIVATE sides_test.cpp)
 gtest_discover_tests(test_pose DISCOVERY_TIMEOUT 60 PROPERTIES LABELS pose)
+# The one pose track of a video (pose/video_track.h): the cache round trip, the key, the visitor.
+target_sources(test_pose PRIVATE video_track_test.cpp)

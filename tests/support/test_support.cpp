@@ -57,6 +57,19 @@ std::string vtest_avi() {
   return p;
 }
 
+namespace {
+
+// Every test process starts with its own empty cache ($XDG_CACHE_HOME, inherited by the commands
+// it runs), removed at exit: a test neither reads what another test left nor writes into the
+// user's ~/.cache. A test that wants a cache of its own sets XDG_CACHE_HOME itself.
+struct IsolatedCache {
+  TempDir dir;
+  IsolatedCache() { setenv("XDG_CACHE_HOME", dir.path().c_str(), 1); }
+};
+const IsolatedCache isolated_cache;
+
+}  // namespace
+
 TempDir::TempDir() {
   std::random_device rd;
   for (int attempt = 0; attempt < 100; ++attempt) {
