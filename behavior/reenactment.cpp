@@ -90,18 +90,28 @@ PoseSequence prepare_sequence(const BehaviorModel& model, const PoseSequence& se
 std::vector<BehaviorCode> encode(BehaviorModel& model, const PoseSequence& prepared, int64_t stride) {
   const int L = model.seq_len();
   if (stride <= 0) stride = L;
+  std::vector<int64_t> starts;
+  for (int64_t s = 0; s + L <= prepared.frames; s += stride) starts.push_back(s);
+  return encode_at(model, prepared, starts);
+}
+
+std::vector<BehaviorCode> encode_at(BehaviorModel& model, const PoseSequence& prepared, const std::vector<int64_t>& starts) {
+  const int L = model.seq_len();
   if (prepared.frames < L)
     throw Error(ErrorCode::kInput, "'" + prepared.source + "' has " + std::to_string(prepared.frames) + " frames at " +
                                        std::to_string(model.fps) + " Hz; a behavior window needs " + std::to_string(L));
-  const BodyMeasures measures = measure_body(prepared);
+  const BodyMeasures measures = measure_body(prepared);  // of the whole sequence, as in training
   std::vector<BehaviorCode> codes;
   std::vector<float> windows;
-  for (int64_t s = 0; s + L <= prepared.frames; s += stride) {
+  for (int64_t s : starts) {
+    if (s < 0 || s + L > prepared.frames)
+      throw Error(ErrorCode::kUsage, "window at frame " + std::to_string(s) + " is outside the sequence");
     const CanonicalTransform c = canonical_transform(prepared, s, model.canonical, measures);
     const std::vector<float> w = canonical_window(prepared, s, L, c);
     windows.insert(windows.end(), w.begin(), w.end());
     codes.push_back({s, {}, {}});
   }
+  if (codes.empty()) return codes;
   torch::NoGradGuard no_grad;
   const int64_t n = static_cast<int64_t>(codes.size());
   auto [mu, logstd] = model.net->encode(model.normalize(as_tensor(windows, {n, L, kJoints * 3})));
@@ -116,33 +126,48 @@ std::vector<BehaviorCode> encode(BehaviorModel& model, const PoseSequence& prepa
 
 PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<float>>& codes, const PoseSequence& target,
                           int64_t target_frame, bool rigid) {
+  std::vector<DecodeStep> steps;
+  const int L = model.seq_len();
+  for (size_t k = 0; k < codes.size(); ++k) steps.push_back({codes[k], static_cast<int64_t>(k) * L, L});
+  return decode_steps(model, steps, target, target_frame, rigid);
+}
+
+PoseSequence decode_steps(BehaviorModel& model, const std::vector<DecodeStep>& steps, const PoseSequence& target,
+                          int64_t target_frame, bool rigid) {
   check_frame(target, target_frame, "target");
   const PoseSequence body = fill_gaps(target, "target");
   const BodyMeasures measures = model.canonical.mode == CanonicalOptions::Mode::kAbsolute ? BodyMeasures{}
                                                                                             : measure_body(body);
-  const int L = model.seq_len();
-  PoseSequence out(Skeleton::h36m17(), model.fps, 1 + L * static_cast<int64_t>(codes.size()));
+  int64_t frames = 1;
+  for (const DecodeStep& d : steps) {
+    if (d.from < 0 || d.from >= frames || d.length < 1)
+      throw Error(ErrorCode::kUsage, "decode step from frame " + std::to_string(d.from) + " of " + std::to_string(frames));
+    frames = std::max(frames, d.from + 1 + d.length);
+  }
+  PoseSequence out(Skeleton::h36m17(), model.fps, frames);
   for (int j = 0; j < kJoints; ++j) out.set(0, j, body.at(target_frame, j));
   std::vector<float> lengths(kJoints, 0.0f);  // the target's bones at its start posture
   for (int j = 1; j < kJoints; ++j) lengths[j] = (out.at(0, j) - out.at(0, out.skeleton.parent(j))).norm();
   torch::NoGradGuard no_grad;
-  for (size_t k = 0; k < codes.size(); ++k) {
-    if (static_cast<int>(codes[k].size()) != model.latent_dim())
-      throw Error(ErrorCode::kInput, "behavior code " + std::to_string(k) + " has " + std::to_string(codes[k].size()) +
+  for (size_t k = 0; k < steps.size(); ++k) {
+    const DecodeStep& d = steps[k];
+    if (static_cast<int>(d.code.size()) != model.latent_dim())
+      throw Error(ErrorCode::kInput, "behavior code " + std::to_string(k) + " has " + std::to_string(d.code.size()) +
                                          " dimensions; the model's latent has " + std::to_string(model.latent_dim()));
-    const int64_t last = static_cast<int64_t>(k) * L;
+    const int64_t last = d.from;
     const CanonicalTransform c = canonical_transform(out, last, model.canonical, measures);
     const torch::Tensor start = model.normalize(as_tensor(canonical_window(out, last, 1, c), {1, kJoints * 3}));
-    const torch::Tensor z = as_tensor(codes[k], {1, model.latent_dim()});
-    const torch::Tensor poses = model.denormalize(model.net->decode(z, start, L)).contiguous();  // [1, L, 51]
+    const torch::Tensor z = as_tensor(d.code, {1, model.latent_dim()});
+    const int n = static_cast<int>(d.length);
+    const torch::Tensor poses = model.denormalize(model.net->decode(z, start, n)).contiguous();  // [1, n, 51]
     const float* p = poses.data_ptr<float>();
     const CanonicalTransform back = c.inverse();
-    for (int t = 0; t < L; ++t)
+    for (int t = 0; t < n; ++t)
       for (int j = 0; j < kJoints; ++j) {
         const float* q = p + (t * kJoints + j) * 3;
         out.set(last + 1 + t, j, back.apply({q[0], q[1], q[2]}));
       }
-    if (rigid) keep_bone_lengths(out, last + 1, L, lengths);  // before the next window starts from it
+    if (rigid) keep_bone_lengths(out, last + 1, n, lengths);  // before the next window starts from it
   }
   out.subject = target.subject;
   return out;
@@ -150,15 +175,41 @@ PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<fl
 
 PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const PoseSequence& target, int64_t target_frame,
                       bool rigid) {
-  const PoseSequence src = prepare_sequence(model, source, "source");
-  const std::vector<BehaviorCode> codes = encode(model, src, model.seq_len());
-  const int64_t used = static_cast<int64_t>(codes.size()) * model.seq_len();
-  if (used < src.frames)
-    spdlog::info("source '{}': the last {} of {} frames (less than one {}-frame window) are not transferred", source.source,
-                 src.frames - used, src.frames, model.seq_len());
-  std::vector<std::vector<float>> z;
-  for (const BehaviorCode& c : codes) z.push_back(c.mu);  // the posterior mean: the behavior itself (paper §4.2)
-  PoseSequence out = decode_chain(model, z, target, target_frame, rigid);
+  PoseSequence src = prepare_sequence(model, source, "source");
+  const int64_t L = model.seq_len(), F = src.frames;
+  std::vector<DecodeStep> steps;
+  if (F >= L) {
+    // Whole windows one after another; a remainder is re-enacted from the window that ends at the
+    // source's end, decoded from where the output is at that window's start (the chain's last
+    // window's overlapping frames are replaced by it), so every source frame has its output frame.
+    std::vector<int64_t> starts;
+    for (int64_t s = 0; s + L <= F; s += L) starts.push_back(s);
+    const int64_t covered = starts.back() + L;
+    if (covered < F) starts.push_back(F - L);
+    const std::vector<BehaviorCode> codes = encode_at(model, src, starts);  // the posterior mean: the behavior itself
+    for (const BehaviorCode& c : codes) steps.push_back({c.mu, c.start_frame, L});
+    if (covered < F)
+      spdlog::info("source '{}': its last {} frames (after {} whole {}-frame windows) are re-enacted from the window "
+                   "that ends at the source's end", source.source, F - covered, covered / L, L);
+  } else {
+    // Shorter than one window: its behavior is read from the clip played forth and back to a
+    // window's length (dynamics kept, no freeze), and only its own length is decoded.
+    if (F < 2)
+      throw Error(ErrorCode::kInput, "the source '" + source.source + "' has " + std::to_string(F) + " frame(s) at " +
+                                         std::to_string(model.fps) + " Hz; a behavior needs at least 2");
+    PoseSequence padded = src;
+    padded.frames = L;
+    padded.xyz.resize(static_cast<size_t>(L) * kJoints * 3);
+    for (int64_t t = F; t < L; ++t) {
+      const int64_t period = 2 * (F - 1), k = t % period, from = k < F ? k : period - k;
+      for (int j = 0; j < kJoints; ++j) padded.set(t, j, src.at(from, j));
+    }
+    if (!padded.valid.empty()) padded.valid.assign(static_cast<size_t>(L), 1);
+    spdlog::info("source '{}': {} frames, shorter than one {}-frame window; its behavior is read from it played "
+                 "forth and back, and {} frames are re-enacted", source.source, F, L, F);
+    steps.push_back({encode_at(model, padded, {0}).front().mu, 0, F});
+  }
+  PoseSequence out = decode_steps(model, steps, target, target_frame, rigid);
   out.source = "transfer: behavior of '" + source.source + "' from '" + target.source + "' frame " + std::to_string(target_frame);
   out.format = "reenact behavior transfer";
   out.action = source.action;

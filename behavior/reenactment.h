@@ -10,8 +10,11 @@
 // Long sources (chaining): the source is cut into consecutive windows of seq_len frames (50 at
 // 25 Hz = 2 s); window k's behavior code is decoded from the last posture the previous window
 // produced (the target posture for k = 0), re-canonicalised, so the pieces join without a jump.
-// The output has 1 + seq_len·K frames for K = floor(source frames / seq_len) windows; a remainder
-// shorter than one window is dropped (logged). Sampling chains the same way with fresh codes.
+// Every source frame is re-enacted: the output has 1 + F frames for a source of F frames (at the
+// model's rate). A remainder after the whole windows is re-enacted from the window that ends at
+// the source's end, decoded from where the output stands at that window's start (it replaces the
+// chain's overlapping frames); a source shorter than one window is read played forth and back to a
+// window's length, and decoded for its own length. Sampling chains whole windows with fresh codes.
 // Bones: the model predicts every joint's position freely, and over 50 autoregressive steps short
 // bones (pelvis-hip, neck-head) drift in length (measured on the shipped model: up to ±50 %).
 // With `rigid` (the default) each output frame is rebuilt from the pelvis outwards along the
@@ -19,7 +22,7 @@
 // returns the raw model output (what the evaluation scores).
 // Inputs at another frame rate are resampled to the model's; invalid frames are filled by linear
 // interpolation between the nearest valid ones. Error(kInput) for a non-H36M-17 sequence, a source
-// shorter than one window, or a target frame out of range or without a pose.
+// of fewer than 2 frames, or a target frame out of range or without a pose.
 //
 //   BehaviorModel m = load_behavior_model("models/behavior/cmu.pt");
 //   PoseSequence out = transfer(m, load_pose_sequence("dance.npz"), load_pose_sequence("me.npz"), 0);
@@ -55,6 +58,20 @@ enum class SampleFrom { kPrior, kFlow };  // z ~ N(0, I), or z = T⁻¹(u), u ~ 
 // `count` new behaviors from the posture of `target` at `target_frame`, each `windows` windows long.
 std::vector<PoseSequence> sample(BehaviorModel& model, const PoseSequence& target, int64_t target_frame, int count,
                                  SampleFrom from, uint64_t seed, int windows = 1, bool rigid = true);
+
+// Codes of the windows starting at the given frames of a prepared sequence.
+std::vector<BehaviorCode> encode_at(BehaviorModel& model, const PoseSequence& prepared, const std::vector<int64_t>& starts);
+
+// One decoded window: `length` frames of `code`, decoded from the output's posture at frame
+// `from`, written to frames from + 1 .. from + length.
+struct DecodeStep {
+  std::vector<float> code;
+  int64_t from = 0;
+  int64_t length = 0;
+};
+// The steps in order from the target posture (frame 0 of the output).
+PoseSequence decode_steps(BehaviorModel& model, const std::vector<DecodeStep>& steps, const PoseSequence& target,
+                          int64_t target_frame, bool rigid = true);
 
 // Decodes codes z (each [latent_dim]) one after another from the target posture (chaining as above).
 PoseSequence decode_chain(BehaviorModel& model, const std::vector<std::vector<float>>& codes, const PoseSequence& target,

@@ -18,6 +18,7 @@ add_library(reenact_pipeline
   transfer/backdrop.cpp
   transfer/appearance_fit.cpp
   transfer/debug_viewer.cpp
+  transfer/placement.cpp
   batch/batch_jobs.cpp
   batch/batch_hash.cpp
   batch/batch_runner.cpp

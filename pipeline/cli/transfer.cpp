@@ -37,6 +37,7 @@
 #include "pipeline/render/skeleton_render.h"
 #include "pipeline/transfer/appearance_fit.h"
 #include "pipeline/transfer/debug_viewer.h"
+#include "pipeline/transfer/placement.h"
 #include "pipeline/transfer/reenactment_video.h"
 #include "pipeline/transfer/tracked_video.h"
 
@@ -54,6 +55,7 @@ struct ReenactCliOptions {
   std::string behavior_model = behavior::default_model_path();
   std::string appearance_model, base_appearance_model, pose_model = "full", pose_config, models_dir;
   std::string precision = "auto";  // the renderer's decoder arithmetic
+  std::string root = "scene";      // where the body goes (pipeline/transfer/placement.h)
   double fit_minutes = 10, fps = 0;
   int crf = 18, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
@@ -119,18 +121,22 @@ TrackedVideo track(const ReenactCliOptions& o, const GlobalOptions& g, const std
   return v;
 }
 
-// --at: "120" is a frame, "4.5" or "4.5s" seconds; default: default_start_frame().
-int64_t start_frame(const std::string& at, const TrackedVideo& target) {
+// --at: "120" is a frame, "4.5" or "4.5s" seconds; default: choose_start_frame(). `why` for --json.
+int64_t start_frame(const std::string& at, const TrackedVideo& target, json& why) {
   if (target.joints.empty() || std::none_of(target.joints.begin(), target.joints.end(), [](const auto& j) { return j.has_value(); }))
     throw Error(ErrorCode::kNoPerson, "the target video '" + target.video + "' has no frame with a pose");
   int64_t frame = -1;
   if (at.empty()) {
-    frame = default_start_frame(target);
-    if (frame < 0)
+    const StartChoice c = choose_start_frame(target);
+    if (c.frame < 0)
       throw Error(ErrorCode::kNoPerson, "no frame of the target '" + target.video + "' shows the whole person "
                                         "inside the picture; choose the start posture with --at FRAME");
-    return frame;
+    why = {{"chosen_by", "default"}, {"why", c.why}, {"score", c.score}, {"mean_visibility", c.mean_visibility},
+           {"trunk_tilt_deg", c.trunk_tilt_deg}, {"foot_height_m", c.foot_height_m}, {"candidates", c.candidates}};
+    spdlog::info("start posture: frame {}, {}", c.frame, c.why);
+    return c.frame;
   }
+  why = {{"chosen_by", "--at"}, {"why", "given: --at " + at}};
   const bool seconds = at.find_first_of(".s") != std::string::npos;
   try {
     size_t used = 0;
@@ -291,9 +297,11 @@ cv::Mat grid(const std::vector<cv::Mat>& cells) {
 // Behavior codes of both sequences per window and their distance d_β (paper §4: how well the
 // result carries the source's behavior), and the output frames each window covers.
 json behavior_windows(behavior::BehaviorModel& model, const PoseSequence* source, const PoseSequence& result,
-                      double fps_out) {
+                      double fps_out, const PoseSequence* generated = nullptr) {
   json windows = json::array();
   const std::vector<behavior::BehaviorCode> out = behavior::encode(model, result);
+  std::vector<behavior::BehaviorCode> gen;
+  if (generated) gen = behavior::encode(model, *generated);
   std::vector<behavior::BehaviorCode> src;
   if (source) src = behavior::encode(model, behavior::prepare_sequence(model, *source, "source"));
   for (size_t k = 0; k < out.size(); ++k) {
@@ -305,10 +313,51 @@ json behavior_windows(behavior::BehaviorModel& model, const PoseSequence* source
       for (size_t i = 0; i < out[k].mu.size(); ++i) d += std::pow(out[k].mu[i] - src[k].mu[i], 2);
       w["d_beta"] = std::sqrt(d);
       w["source_mu"] = src[k].mu;
+      if (k < gen.size()) {  // the model's motion before it was placed in the scene
+        double e = 0;
+        for (size_t i = 0; i < gen[k].mu.size(); ++i) e += std::pow(gen[k].mu[i] - src[k].mu[i], 2);
+        w["d_beta_generated"] = std::sqrt(e);
+      }
     }
     windows.push_back(w);
   }
   return windows;
+}
+
+// How the body was placed in the target's scene, its feet and its trunk, for --json and run.json.
+json placement_json(const Placement& p, const PoseSequence* source) {
+  auto feet = [](const FootStats& f) {
+    return json{{"skate_mm_per_frame", std::round(f.skate_mm * 100) / 100}, {"float_mm", std::round(f.float_mm * 10) / 10},
+                {"contact_fraction", std::round(f.contact_fraction * 1000) / 1000}};
+  };
+  json j = {{"root", to_string(p.mode)}, {"scale", p.scale}, {"planned_turn_deg", p.planned_turn_deg},
+            {"max_turn_deg", p.max_turn_deg},
+            {"steered_frames", p.steered_frames}, {"floor_y_m", p.floor_y},
+            {"feet", {{"placed", feet(p.feet_before)}, {"output", feet(p.feet_after)}}},
+            {"trunk_tilt_deg", {{"output", trunk_tilt_deg(p.motion)}}}};
+  if (p.mode == RootMode::kScene) {
+    j["region"] = p.region;
+    j["floor_shift_m"] = p.floor_shift_m;
+    j["nearest_depth_m"] = p.nearest_depth_m;
+    if (!p.note.empty()) j["note"] = p.note;
+  }
+  if (source) {
+    j["feet"]["source"] = feet(foot_stats(*source, floor_height(*source)));
+    j["trunk_tilt_deg"]["source"] = trunk_tilt_deg(*source);
+  }
+  return j;
+}
+
+// The top-down plot of the debug viewer: the floor region the camera sees, the source's path and
+// the placed one (x, z metres).
+json placement_plot(const Placement& p) {
+  auto points = [](const std::vector<Eigen::Vector2d>& v) {
+    json a = json::array();
+    for (const Eigen::Vector2d& q : v) a.push_back({std::round(q.x() * 1000) / 1000, std::round(q.y() * 1000) / 1000});
+    return a;
+  };
+  return {{"root", to_string(p.mode)}, {"region", points(p.region_outline)}, {"region_cell_m", 0.25},
+          {"source_path", points(p.source_path)}, {"placed_path", points(p.placed_path)}};
 }
 
 struct RenderJob {
@@ -531,6 +580,7 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   if (!sampling && !fs::is_regular_file(o.source))
     throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
   if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
+  const RootMode root_mode = parse_root_mode(o.root);
   behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
   if (sampling && o.from == "flow" && !model.has_flow())
     throw Error(ErrorCode::kModel, "'" + o.behavior_model + "' has no normalizing flow; use --from prior, or a model "
@@ -546,7 +596,8 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   std::optional<Source> source;
   if (!sampling) source.emplace(load_source(o, g, timings));
   const TrackedVideo target = track(o, g, o.target, "target", true, timings);
-  const int64_t at = start_frame(o.at, target);
+  json start_info;
+  const int64_t at = start_frame(o.at, target, start_info);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
 
   const auto t1 = Clock::now();
@@ -558,11 +609,15 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   else
     results.push_back(behavior::transfer(model, source->body, target.body, at));
   const double fps_out = output_rate(o, o.target).value();
-  const json windows = behavior_windows(model, source ? &source->body : nullptr, results.front(), fps_out);
+  std::vector<Placement> placements;
+  for (const PoseSequence& r : results) placements.push_back(place_motion(r, target, at, root_mode, {}));
+  const json windows =
+      behavior_windows(model, source ? &source->body : nullptr, placements.front().motion, fps_out, &results.front());
   const auto backdrop = std::make_shared<Backdrop>(target, at, fps_out);
   std::vector<ProjectedMotion> motions;
-  for (const PoseSequence& r : results) motions.push_back(project_into(r, target, at, fps_out, backdrop.get()));
+  for (const Placement& p : placements) motions.push_back(project_into(p.motion, target, at, fps_out, backdrop.get()));
   timings.add("behavior", t1);
+  json placement = placement_json(placements.front(), source ? &source->body : nullptr);
 
   json appearance_info;
   RenderJob job{o, g, source ? &*source : nullptr, target, at, motions,
@@ -581,6 +636,9 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   }
   summary["windows"] = windows;
   summary["appearance"] = appearance_info;
+  summary["placement"] = placement;
+  summary["start"] = start_info;
+  if (debug) debug->set_placement(placement_plot(placements.front()));
   finish_run(o, g, summary, timings, motions, debug, t0);
   return 0;
 }
@@ -588,8 +646,13 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
 // Options transfer and sample share.
 void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("-o,--out", o.out, "Output video (.mp4, .mov, .mkv), written atomically")->required();
-  c->add_option("--at", o.at, "Start posture: a target frame (120) or time (4.5s); default: the first frame with all "
-                              "17 joints visible (else the most visible whole body)");
+  c->add_option("--root", o.root, "Where the body goes: scene (the source's path steered to stay in the target's "
+                                  "picture, never nearer than the target came), source (the source's metres as they "
+                                  "are), in-place (no horizontal root motion)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"scene", "source", "in-place"}));
+  c->add_option("--at", o.at, "Start posture: a target frame (120) or time (4.5s); default: the earliest frame that "
+                              "shows the whole body confidently, standing (upright, feet on the floor); --json says why");
   c->add_option("--behavior-model", o.behavior_model, "Behavior model (default: the shipped models/behavior/cmu.pt, or $REENACT_BEHAVIOR_MODEL)");
   c->add_option("--appearance-model", o.appearance_model, "Appearance model of the target person (.pt); default: the "
                                                           "shipped model fine-tuned on the target (--fit-appearance)");

@@ -83,6 +83,7 @@ void DebugWriter::finish(const nlohmann::json& run) {
                          {"source_joints", source_xy_},
                          {"result_joints", result_xy_},
                          {"camera", camera_},
+                         {"placement", placement_},
                          {"run", run}};
   write_text_file("window.REENACT_DEBUG = " + data.dump() + ";\n", fs::path(part_) / "data.js");
   write_text_file(debug_viewer_html(), fs::path(part_) / "index.html");
@@ -123,6 +124,7 @@ const char* debug_viewer_html() {
 <div id="plots">
   <canvas id="plot-result" width="520" height="220"></canvas>
   <canvas id="plot-source" width="520" height="220"></canvas>
+  <canvas id="plot-floor" width="260" height="220" hidden></canvas>
 </div>
 <div id="camera" hidden>
   <figure><img id="plate" src="plate.png" alt="clean plate"><figcaption id="camera-caption">clean plate</figcaption></figure>
@@ -214,6 +216,36 @@ const char* debug_viewer_html() {
     g.lineTo(x(frame), c.height - 6);
     g.stroke();
   }
+  // Top-down (x right, z down the page = towards the camera): the floor cells the camera sees
+  // (green), the source's path (grey), the placed path (blue), the body now (black).
+  const P = D.placement;
+  function plotFloor() {
+    if (!P || !P.placed_path || !P.placed_path.length) return;
+    const c = document.getElementById("plot-floor"), g = c.getContext("2d");
+    c.hidden = false;
+    g.clearRect(0, 0, c.width, c.height);
+    const all = P.region.concat(P.source_path, P.placed_path);
+    const xs = all.map((p) => p[0]), zs = all.map((p) => p[1]);
+    const x0 = Math.min(...xs) - 0.3, x1 = Math.max(...xs) + 0.3, z0 = Math.min(...zs) - 0.3, z1 = Math.max(...zs) + 0.3;
+    const k = Math.min((c.width - 12) / (x1 - x0), (c.height - 24) / (z1 - z0));
+    const X = (v) => 6 + (v - x0) * k, Z = (v) => 18 + (v - z0) * k;
+    g.fillStyle = "#222";
+    g.fillText("floor from above (" + P.root + "): seen, source, placed", 6, 12);
+    g.fillStyle = "rgba(60,180,60,0.35)";
+    const cell = (P.region_cell_m || 0.25) * k;
+    P.region.forEach((p) => g.fillRect(X(p[0]) - cell / 2, Z(p[1]) - cell / 2, cell, cell));
+    [[P.source_path, "#999"], [P.placed_path, "#36c"]].forEach(([path, col]) => {
+      g.strokeStyle = col;
+      g.beginPath();
+      path.forEach((p, t) => (t ? g.lineTo(X(p[0]), Z(p[1])) : g.moveTo(X(p[0]), Z(p[1]))));
+      g.stroke();
+    });
+    const now = P.placed_path[Math.min(Math.round(frame * (P.placed_path.length - 1) / Math.max(N - 1, 1)), P.placed_path.length - 1)];
+    g.fillStyle = "#000";
+    g.beginPath();
+    g.arc(X(now[0]), Z(now[1]), 3, 0, 2 * Math.PI);
+    g.fill();
+  }
   function show(i) {
     frame = Math.min(Math.max(i, 0), Math.max(N - 1, 0));
     slider.value = String(frame);
@@ -224,6 +256,7 @@ const char* debug_viewer_html() {
     plot("plot-result", "re-enacted", D.result_joints, D.target_size);
     plot("plot-source", "source", D.source_joints, D.source_size);
     plotCamera();
+    plotFloor();
   }
   function toggle() {
     if (timer) { clearInterval(timer); timer = null; document.getElementById("play").textContent = "play"; return; }

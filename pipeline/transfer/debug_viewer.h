@@ -48,6 +48,9 @@ class DebugWriter {
   // frame), how frames were composited, and per output frame the camera fit of the target frame
   // it follows ({target_frame, corner_shift_px, rms_px, inlier_fraction, ok}), plotted by the viewer.
   void set_camera(const cv::Mat& plate, const nlohmann::json& camera);
+  // Where the body was placed (pipeline/transfer/placement.h), plotted top-down by the viewer:
+  // {root, region: [[x, z]...] cells of region_cell_m the camera sees, source_path, placed_path}.
+  void set_placement(const nlohmann::json& placement) { placement_ = placement; }
   // Writes run.json, data.js and index.html and renames DIR.part to DIR.
   void finish(const nlohmann::json& run);
   static const char* panels[6];
@@ -59,7 +62,7 @@ class DebugWriter {
   int sizes_[4] = {1, 1, 1, 1};
   std::vector<std::string> present_;  // the panels frame 0 has (sample: no source)
   nlohmann::json source_xy_ = nlohmann::json::array(), result_xy_ = nlohmann::json::array();
-  nlohmann::json camera_;
+  nlohmann::json camera_, placement_;
   bool finished_ = false;
 };
 

@@ -31,10 +31,35 @@ double mean_distance(const BodyKeypoints& a, const BodyKeypoints& b, double unit
 
 }  // namespace
 
-ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out,
-                             const Backdrop* backdrop) {
+ImageAlignment start_alignment(const TrackedVideo& target, int64_t at) {
   if (at < 0 || at >= target.body.frames || !target.joints[at])
     throw Error(ErrorCode::kInput, "frame " + std::to_string(at) + " of the target '" + target.video + "' has no pose");
+  const BodyKeypoints& tracked = *target.joints[at];
+  std::array<Eigen::Vector2d, 17> lifted;
+  for (int j = 0; j < 17; ++j)  // through float, as the projected joints are kept
+    lifted[j] = target.camera.project(target.body.at(at, j).cast<double>()).cast<float>().cast<double>();
+  Eigen::Vector2d mp = Eigen::Vector2d::Zero(), mq = Eigen::Vector2d::Zero();
+  double w = 0;
+  for (int j = 0; j < 17; ++j) {
+    const double v = std::max(tracked.visibility[j], 0.05f);
+    mp += v * lifted[j], mq += v * tracked.px[j].cast<double>(), w += v;
+  }
+  mp /= w, mq /= w;
+  double num = 0, den = 0;
+  for (int j = 0; j < 17; ++j) {
+    const double v = std::max(tracked.visibility[j], 0.05f);
+    const Eigen::Vector2d p = lifted[j] - mp, q = tracked.px[j].cast<double>() - mq;
+    num += v * p.dot(q), den += v * p.squaredNorm();
+  }
+  ImageAlignment a;
+  a.scale = den > 0 ? std::clamp(num / den, 0.5, 2.0) : 1.0;
+  a.offset = mq - a.scale * mp;
+  return a;
+}
+
+ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out,
+                             const Backdrop* backdrop) {
+  const ImageAlignment align = start_alignment(target, at);
   ProjectedMotion out;
   out.poses = std::abs(motion.fps - fps_out) > 1e-6 ? resample(motion, fps_out) : motion;
   auto project = [&](const PoseSequence& seq, int64_t t) {
@@ -46,23 +71,8 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
     }
     return k;
   };
-  // The similarity taking the projected start posture onto the tracked one (visibility-weighted).
-  const BodyKeypoints lifted = project(target.body, at), tracked = *target.joints[at];
-  Eigen::Vector2d mp = Eigen::Vector2d::Zero(), mq = Eigen::Vector2d::Zero();
-  double w = 0;
-  for (int j = 0; j < 17; ++j) {
-    const double v = std::max(tracked.visibility[j], 0.05f);
-    mp += v * lifted.px[j].cast<double>(), mq += v * tracked.px[j].cast<double>(), w += v;
-  }
-  mp /= w, mq /= w;
-  double num = 0, den = 0;
-  for (int j = 0; j < 17; ++j) {
-    const double v = std::max(tracked.visibility[j], 0.05f);
-    const Eigen::Vector2d p = lifted.px[j].cast<double>() - mp, q = tracked.px[j].cast<double>() - mq;
-    num += v * p.dot(q), den += v * p.squaredNorm();
-  }
-  out.scale = den > 0 ? std::clamp(num / den, 0.5, 2.0) : 1.0;
-  out.offset = mq - out.scale * mp;
+  out.scale = align.scale;
+  out.offset = align.offset;
   if (std::abs(out.scale - 1) > 0.15)
     spdlog::warn("the target's lifted pose projects {:.0f} % off its tracked size; corrected in 2D (is the camera's "
                  "field of view far from the assumed one? see 'reenact pose --fov')", 100 * std::abs(out.scale - 1));

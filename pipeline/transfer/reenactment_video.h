@@ -42,6 +42,14 @@ struct ProjectedMotion {
   int64_t frames_leaving = 0;                     // frames with a joint outside the picture
 };
 
+// The 2D similarity taking the target's lifted start posture, projected, onto its tracked joints
+// (visibility-weighted; it absorbs the lifting's depth error): pixel = scale · project(X) + offset.
+struct ImageAlignment {
+  double scale = 1;
+  Eigen::Vector2d offset = Eigen::Vector2d::Zero();
+};
+ImageAlignment start_alignment(const TrackedVideo& target, int64_t at);
+
 // `motion`: 3D poses in target.body's frame (frame 0 = the target's posture at `at`); with a
 // backdrop the joints are placed on its frames (a hand-held target's camera moves them).
 // Error(kInput) if target frame `at` has no pose.

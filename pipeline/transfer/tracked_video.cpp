@@ -2,7 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -144,26 +146,50 @@ int64_t first_confident_frame(const TrackedVideo& v, float min_visibility) {
   return -1;
 }
 
-int64_t default_start_frame(const TrackedVideo& v) {
-  const int64_t first = first_confident_frame(v);
-  if (first >= 0) return first;
-  int64_t best = -1;
-  double best_score = 0;
+StartChoice choose_start_frame(const TrackedVideo& v) {
+  StartChoice best;
+  // The floor: the feet's level over the frames where they are lowest (10th percentile).
+  std::vector<double> lows;
+  for (int64_t t = 0; t < v.body.frames; ++t)
+    if (v.body.is_valid(t)) lows.push_back(std::min(v.body.at(t, h36m::kLAnkle).y(), v.body.at(t, h36m::kRAnkle).y()));
+  std::sort(lows.begin(), lows.end());
+  const double floor_y = lows.empty() ? 0 : lows[lows.size() / 10];
+  std::vector<StartChoice> scored;
   for (size_t t = 0; t < v.joints.size(); ++t) {
-    if (!v.joints[t]) continue;
+    if (!v.joints[t] || !v.body.is_valid(static_cast<int64_t>(t))) continue;
     const auto& k = *v.joints[t];
     const bool inside = std::all_of(k.px.begin(), k.px.end(), [&](const Eigen::Vector2f& p) {
       return p.x() >= 0 && p.y() >= 0 && p.x() < v.width && p.y() < v.height;
     });
-    double mean = 0;
-    for (float x : k.visibility) mean += x / 17;
-    if (inside && mean > best_score) best = static_cast<int64_t>(t), best_score = mean;
+    if (!inside) continue;
+    StartChoice c;
+    c.frame = static_cast<int64_t>(t);
+    for (float x : k.visibility) c.mean_visibility += x / 17;
+    const bool confident = *std::min_element(k.visibility.begin(), k.visibility.end()) > 0.5f;
+    const Eigen::Vector3f trunk = v.body.at(c.frame, h36m::kThorax) - v.body.at(c.frame, h36m::kPelvis);
+    c.trunk_tilt_deg = trunk.norm() > 0 ? std::acos(std::clamp(double(trunk.normalized().y()), -1.0, 1.0)) * 180 / M_PI : 90;
+    c.foot_height_m = std::max(v.body.at(c.frame, h36m::kLAnkle).y(), v.body.at(c.frame, h36m::kRAnkle).y()) - floor_y;
+    c.score = c.mean_visibility + (confident ? 0.2 : 0) - c.trunk_tilt_deg / 60 - 2 * std::max(c.foot_height_m - 0.08, 0.0);
+    scored.push_back(c);
   }
-  if (best >= 0)
-    spdlog::info("'{}': no frame shows all 17 joints confidently; starting from frame {} (mean visibility {:.2f})",
-                 v.video, best, best_score);
+  if (scored.empty()) return best;
+  double top = -1e9;
+  for (const StartChoice& c : scored) top = std::max(top, c.score);
+  for (const StartChoice& c : scored)
+    if (c.score >= top - 0.05) {
+      best = c;
+      break;
+    }
+  best.candidates = static_cast<int64_t>(scored.size());
+  char why[256];
+  std::snprintf(why, sizeof why, "the earliest frame within 0.05 of the best score of %lld frames with the whole body "
+                "in the picture: mean visibility %.2f, trunk tilt %.0f deg, higher foot %.2f m above the floor",
+                static_cast<long long>(best.candidates), best.mean_visibility, best.trunk_tilt_deg, best.foot_height_m);
+  best.why = why;
   return best;
 }
+
+int64_t default_start_frame(const TrackedVideo& v) { return choose_start_frame(v).frame; }
 
 pose::TrackOptions TrackingRequest::pose_options() const {
   pose::TrackOptions o;

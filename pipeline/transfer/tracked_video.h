@@ -67,9 +67,18 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& reques
 
 // First frame whose 17 joints are all visible with visibility > min_visibility; -1 if none.
 int64_t first_confident_frame(const TrackedVideo& v, float min_visibility = 0.5f);
-// The default start posture: the first confident frame; else (a side view hides half the body
-// from the landmark model's visibility) the frame with the highest mean visibility among those
-// whose 17 joints all lie inside the picture; -1 if no frame has its whole body inside.
-int64_t default_start_frame(const TrackedVideo& v);
+// The default start posture: a frame the behavior model can start from — the whole body inside
+// the picture, confident joints, and standing as the training clips start (trunk upright, both
+// feet on the floor): score = mean visibility (+0.2 if every joint is confident) − trunk tilt / 60°
+// − 2 × (the higher foot's height above the floor − 8 cm, if positive); the earliest frame within
+// 0.05 of the best score. frame −1 if no frame has its whole body inside.
+struct StartChoice {
+  int64_t frame = -1;
+  double score = 0, mean_visibility = 0, trunk_tilt_deg = 0, foot_height_m = 0;
+  int64_t candidates = 0;  // frames with the whole body inside
+  std::string why;
+};
+StartChoice choose_start_frame(const TrackedVideo& v);
+int64_t default_start_frame(const TrackedVideo& v);  // choose_start_frame(v).frame
 
 }  // namespace reenact::pipeline

@@ -114,7 +114,8 @@ TEST_F(BehaviorTraining, TransferChainsWindowsFromTheTargetPosture) {
   const PoseSequence target = io::to_h36m(io::read_motion_file(test::data_file("cmu_mocap/asf_amc/01/01_01.amc"), {}).front());
   const PoseSequence out = transfer(m, source, target, 100);
   const int64_t frames_25hz = resample(source, 25.0).frames;
-  EXPECT_EQ(out.frames, 1 + 50 * (frames_25hz / 50));
+  EXPECT_EQ(out.frames, 1 + frames_25hz) << "every source frame is re-enacted, the remainder window included";
+  ASSERT_NE(frames_25hz % 50, 0) << "the test needs a source with a remainder";
   EXPECT_DOUBLE_EQ(out.fps, 25.0);
   for (int j = 0; j < 17; ++j) EXPECT_LT((out.at(0, j) - target.at(100, j)).norm(), 1e-5);
   EXPECT_EQ(out.action, source.action);
@@ -129,10 +130,27 @@ TEST_F(BehaviorTraining, TransferChainsWindowsFromTheTargetPosture) {
     EXPECT_EQ(e.code(), ErrorCode::kInput);
     EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos);
   }
+  // The whole windows are the chain's; the remainder's window (ending at the source's end) is
+  // decoded from where the chain stands at its start: the frames before it are the chain's.
+  const PoseSequence whole = decode_chain(m, [&] {
+    std::vector<std::vector<float>> z;
+    for (const BehaviorCode& c : codes) z.push_back(c.mu);
+    return z;
+  }(), target, 100);
+  const int64_t keep = frames_25hz - 50;  // output frames up to the remainder window's start
+  for (int64_t t = 0; t <= keep; ++t)
+    for (int j = 0; j < 17; ++j) ASSERT_LT((out.at(t, j) - whole.at(t, j)).norm(), 1e-4) << t << " " << j;  // batch rounding
+
+  // Shorter than one window: read forth and back, and as long as the source.
   PoseSequence short_source = resample(source, 25.0);
   short_source.frames = 30;
   short_source.xyz.resize(30 * 17 * 3);
   short_source.valid.clear();
+  const PoseSequence short_out = transfer(m, short_source, target, 0);
+  EXPECT_EQ(short_out.frames, 31);
+  for (int j = 0; j < 17; ++j) EXPECT_LT((short_out.at(0, j) - target.at(0, j)).norm(), 1e-5);
+  short_source.frames = 1;
+  short_source.xyz.resize(17 * 3);
   EXPECT_THROW(transfer(m, short_source, target, 0), Error);
 }
 

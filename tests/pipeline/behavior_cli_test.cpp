@@ -83,7 +83,7 @@ TEST_F(BehaviorCli, TransferSampleAndEncodeWritePoseFiles) {
                      " --target " + shell_quote(tmp_->file("01_01.npz") + ":40") + " -o " + shell_quote(out));
   ASSERT_EQ(t.exit_code, 0) << t.err;
   const PoseSequence r = load_pose_sequence(out), target = load_pose_sequence(tmp_->file("01_01.npz"));
-  EXPECT_EQ(r.frames, 51);  // 72 frames at 25 Hz: one 50-frame window
+  EXPECT_EQ(r.frames, 73);  // 72 frames at 25 Hz, every one re-enacted (+ the start posture)
   EXPECT_LT((r.at(0, 0) - target.at(40, 0)).norm(), 1e-5);
 
   const std::string samples = tmp_->file("samples.npz");

@@ -63,8 +63,9 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   const json j = parse(c.run(args + " --check-pose --debug " + shell_quote(dbg)));
   ASSERT_FALSE(j.empty());
 
-  // 2.6 s at 30 fps -> 65 frames at 25 Hz: one 50-frame window, 51 poses = 2 s -> 60 frames at 29.97.
-  EXPECT_EQ(j["frames"], 60);
+  // 2.6 s at 30 fps -> 65 frames at 25 Hz, every one re-enacted (a window and the one ending at the
+  // source's end): 66 poses = 2.6 s -> 78 frames at 29.97, the source's duration.
+  EXPECT_EQ(j["frames"], 78);
   io::VideoReader reader(out);
   EXPECT_EQ(reader.info().fps, (io::Rational{30000, 1001}));
   EXPECT_EQ(reader.frame_width(), 426);
@@ -72,7 +73,7 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_FALSE(fs::exists(out + ".part"));
   std::vector<cv::Mat> frames;
   for (io::Frame f; reader.read(f);) frames.push_back(f.bgr.clone());
-  EXPECT_EQ(frames.size(), 60u);
+  EXPECT_EQ(frames.size(), 78u);
 
   // Pose consistency: BlazePose finds the rendered person on every frame, close to the poses it
   // was drawn from, far closer than a renderer that ignored the poses would be.
@@ -94,7 +95,7 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   ASSERT_FALSE(plate_path.empty());
   const cv::Mat plate = cv::imread(plate_path);
   const json data = debug_data(dbg);
-  ASSERT_EQ(data["frames"], 60);
+  ASSERT_EQ(data["frames"], 78);
   for (int t : {0, 30, 59}) {
     char name[64];
     std::snprintf(name, sizeof name, "%05d_composite.png", t);
@@ -149,7 +150,7 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
   EXPECT_LT(again["seconds"]["source_pose"].get<double>() + again["seconds"]["target_pose"].get<double>(), 1.0);
-  EXPECT_EQ(again["frames"], 60);
+  EXPECT_EQ(again["frames"], 78);
 }
 
 // A hand-held target (issue 16): the dumbbell clip shaken by ffmpeg (a turn of up to 0.7°, shifts
@@ -316,13 +317,14 @@ TEST(TransferCli, BadInputsFailClearlyAndLeaveNothing) {
 
 // Motion-capture sources (issue 15): a CMU BVH hop and a CMU ASF/AMC walk onto the target video.
 // The output's length follows the source's (range), and each result's behavior code is much
-// closer to its own source's than to an unrelated clip's (a CMU punch).
+// closer to its own source's than to an unrelated clip's (a CMU punch) — with the model's root
+// motion as it is (--root source: the tight 240 px target would steer and shorten the hop).
 TEST(TransferCli, MotionCaptureSourcesDriveTheTargetPerson) {
   Clips c;
   const std::string cmu = test::data_file("cmu_mocap");
   auto transfer = [&](const std::string& src, const std::string& range, const std::string& name) {
     return parse(c.run("transfer " + shell_quote(cmu + src) + " " + shell_quote(c.target) + " --source-range " + range +
-                       " --appearance-model " + shell_quote(shipped_model()) + " --side-by-side --json --debug " +
+                       " --appearance-model " + shell_quote(shipped_model()) + " --root source --side-by-side --json --debug " +
                        shell_quote(c.dir.file(name)) + " -o " + shell_quote(c.dir.file(name + ".mp4"))));
   };
   const json hop = transfer("/bvh_cgspeed/131_03.bvh", "2:6.2", "hop");  // 4.2 s: two 2 s windows
@@ -333,8 +335,8 @@ TEST(TransferCli, MotionCaptureSourcesDriveTheTargetPerson) {
   ASSERT_FALSE(punch.empty());
   EXPECT_EQ(hop["source"]["format"], "bvh");
   EXPECT_EQ(walk["source"]["format"], "asf/amc");
-  EXPECT_EQ(hop["frames"], 120);  // 2 windows = 4 s at 29.97 fps
-  EXPECT_EQ(walk["frames"], 60);
+  EXPECT_EQ(hop["frames"], 126);  // the whole 4.2 s at 29.97 fps (2 windows and the one ending at its end)
+  EXPECT_EQ(walk["frames"], 66);   // 2.2 s
   io::VideoReader sbs(c.dir.file("hop.mp4"));
   EXPECT_GT(sbs.frame_width(), 2 * sbs.frame_height());  // skeleton | target | result
 

@@ -1,0 +1,352 @@
+#include "pipeline/transfer/placement.h"
+
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include <Eigen/Geometry>
+
+#include "io/core/error.h"
+#include "pipeline/transfer/reenactment_video.h"
+
+namespace reenact::pipeline {
+namespace {
+
+constexpr int kFeet[2] = {h36m::kLAnkle, h36m::kRAnkle};
+
+Eigen::Vector2d ground(const Eigen::Vector3f& p) { return {p.x(), p.z()}; }
+
+// Rotation about the up axis (y) by `a` radians, acting on (x, z).
+Eigen::Vector2d turn(const Eigen::Vector2d& v, double a) {
+  const double c = std::cos(a), s = std::sin(a);
+  return {c * v.x() + s * v.y(), -s * v.x() + c * v.y()};
+}
+
+// What the target's camera sees of a body: every joint inside the picture (with the margin, or
+// no less than the start posture keeps), not nearer than the limit, and (footprint) the pelvis
+// inside the floor box.
+struct Scene {
+  const TrackedVideo& target;
+  ImageAlignment align;
+  double x0 = 0, x1 = 0, y0 = 0, y1 = 0;  // allowed pixel bounds
+  double min_depth = 0;
+  bool footprint = false;
+  Eigen::Vector2d box_lo{0, 0}, box_hi{0, 0};
+
+  Eigen::Vector2d pixel(const Eigen::Vector3f& p) const {
+    return align.scale * target.camera.project(p.cast<double>()) + align.offset;
+  }
+  double depth(const Eigen::Vector3f& p) const {
+    return (target.camera.up_from_camera.transpose() * p.cast<double>()).z();
+  }
+  bool sees(const std::array<Eigen::Vector3f, 17>& joints) const {
+    if (depth(joints[h36m::kPelvis]) < min_depth) return false;
+    for (const Eigen::Vector3f& j : joints) {
+      const Eigen::Vector2d q = pixel(j);
+      if (!(q.x() >= x0 && q.x() <= x1 && q.y() >= y0 && q.y() <= y1)) return false;
+    }
+    if (footprint) {
+      const Eigen::Vector2d g = ground(joints[h36m::kPelvis]);
+      if ((g.array() < box_lo.array()).any() || (g.array() > box_hi.array()).any()) return false;
+    }
+    return true;
+  }
+};
+
+std::array<Eigen::Vector3f, 17> frame_joints(const PoseSequence& s, int64_t t) {
+  std::array<Eigen::Vector3f, 17> j;
+  for (int k = 0; k < 17; ++k) j[k] = s.at(t, k);
+  return j;
+}
+
+// Frame t of `m` with its pelvis on the floor at `pos`, the body turned by `heading` about its pelvis.
+std::array<Eigen::Vector3f, 17> placed(const PoseSequence& m, int64_t t, const Eigen::Vector2d& pos, double heading) {
+  std::array<Eigen::Vector3f, 17> j = frame_joints(m, t);
+  const Eigen::Vector3f p = j[h36m::kPelvis];
+  for (Eigen::Vector3f& q : j) {
+    const Eigen::Vector2d r = turn(ground(q) - ground(p), heading);
+    q = {static_cast<float>(pos.x() + r.x()), q.y(), static_cast<float>(pos.y() + r.y())};
+  }
+  return j;
+}
+
+void set_frame(PoseSequence& s, int64_t t, const std::array<Eigen::Vector3f, 17>& j) {
+  for (int k = 0; k < 17; ++k) s.set(t, k, j[k]);
+}
+
+// The foot-contact correction: the root shifted so that a contact foot stays where it touched
+// down, and contact feet rest on the floor.
+void plant(PoseSequence& m, double floor_y, const PlacementOptions& o) {
+  const int64_t T = m.frames;
+  if (T < 2) return;
+  std::vector<Eigen::Vector2d> shift(T, Eigen::Vector2d::Zero());
+  std::vector<double> lift(T, 0.0);
+  Eigen::Vector2d anchor[2];
+  bool down[2] = {false, false};
+  int64_t since[2] = {0, 0};
+  for (int64_t t = 0; t < T; ++t) {
+    const Eigen::Vector2d prev = t > 0 ? shift[t - 1] : Eigen::Vector2d::Zero();
+    int stance = -1;  // the foot that has stood longest holds the body
+    double lowest = 1e9;
+    for (int f = 0; f < 2; ++f) {
+      const Eigen::Vector3f p = m.at(t, kFeet[f]);
+      const double h = p.y() - floor_y;
+      const double v = t > 0 ? (ground(p) - ground(m.at(t - 1, kFeet[f]))).norm() * m.fps : 0;
+      const bool contact = h < o.contact_height_m && v < o.contact_speed_m_s;
+      if (contact && !down[f]) anchor[f] = ground(p) + prev, since[f] = t;  // where it touched down, as corrected
+      down[f] = contact;
+      if (contact) {
+        lowest = std::min(lowest, h);
+        if (stance < 0 || since[f] < since[stance]) stance = f;
+      }
+    }
+    shift[t] = stance >= 0 ? Eigen::Vector2d(anchor[stance] - ground(m.at(t, kFeet[stance]))) : prev;
+    lift[t] = stance >= 0 ? -lowest : (t > 0 ? lift[t - 1] : 0.0);
+    lift[t] = std::clamp(lift[t], -0.15, 0.15);
+  }
+  // A short moving average: a foot lifting off changes the demand by a step.
+  std::vector<Eigen::Vector2d> s2(T);
+  std::vector<double> l2(T);
+  for (int64_t t = 0; t < T; ++t) {
+    Eigen::Vector2d a = Eigen::Vector2d::Zero();
+    double b = 0;
+    int n = 0;
+    for (int64_t k = std::max<int64_t>(0, t - 1); k <= std::min(T - 1, t + 1); ++k) a += shift[k], b += lift[k], ++n;
+    s2[t] = a / n, l2[t] = b / n;
+  }
+  // Frame 0 is the target's own posture: the correction starts from zero there.
+  const Eigen::Vector2d s0 = s2[0];
+  const double l0 = l2[0];
+  for (int64_t t = 0; t < T; ++t)
+    for (int j = 0; j < m.joints(); ++j) {
+      const Eigen::Vector3f p = m.at(t, j);
+      m.set(t, j, {static_cast<float>(p.x() + s2[t].x() - s0.x()), static_cast<float>(p.y() + l2[t] - l0),
+                   static_cast<float>(p.z() + s2[t].y() - s0.y())});
+    }
+}
+
+}  // namespace
+
+RootMode parse_root_mode(const std::string& name) {
+  if (name == "scene") return RootMode::kScene;
+  if (name == "source") return RootMode::kSource;
+  if (name == "in-place") return RootMode::kInPlace;
+  throw Error(ErrorCode::kUsage, "--root '" + name + "': use scene, source or in-place");
+}
+
+const char* to_string(RootMode mode) {
+  return mode == RootMode::kScene ? "scene" : mode == RootMode::kSource ? "source" : "in-place";
+}
+
+void PlacementOptions::validate() const {
+  auto bad = [](const std::string& what) { throw Error(ErrorCode::kUsage, "placement: " + what); };
+  if (!(margin >= 0 && margin < 0.4)) bad("margin must be in [0, 0.4)");
+  if (!(nearest_factor > 0 && nearest_factor <= 2)) bad("nearest_factor must be in (0, 2]");
+  if (!(max_turn_deg_s > 0)) bad("max_turn_deg_s must be > 0");
+  if (!(lookahead_s > 0)) bad("lookahead_s must be > 0");
+  if (!(contact_height_m > 0) || !(contact_speed_m_s > 0)) bad("contact thresholds must be > 0");
+}
+
+double floor_height(const PoseSequence& body) {
+  std::vector<double> lows;
+  for (int64_t t = 0; t < body.frames; ++t)
+    if (body.is_valid(t)) lows.push_back(std::min(body.at(t, h36m::kLAnkle).y(), body.at(t, h36m::kRAnkle).y()));
+  if (lows.empty()) return 0;
+  std::sort(lows.begin(), lows.end());
+  return lows[lows.size() / 10];  // the 10th percentile: a foot on the floor, not a mis-tracked one
+}
+
+FootStats foot_stats(const PoseSequence& seq, double floor_y, const PlacementOptions& o) {
+  FootStats s;
+  int64_t contacts = 0, pairs = 0;
+  double skate = 0, up = 0;
+  // The feet averaged over 5 frames: a tracked video's jitter (1 cm a frame is 0.3 m/s) would
+  // otherwise hide every contact; a smooth motion is left as it is.
+  auto foot = [&](int64_t t, int f) {
+    Eigen::Vector3f a = Eigen::Vector3f::Zero();
+    int n = 0;
+    for (int64_t k = std::max<int64_t>(0, t - 2); k <= std::min(seq.frames - 1, t + 2); ++k)
+      if (seq.is_valid(k)) a += seq.at(k, f), ++n;
+    return Eigen::Vector3f(a / std::max(n, 1));
+  };
+  for (int64_t t = 1; t < seq.frames; ++t) {
+    if (!seq.is_valid(t) || !seq.is_valid(t - 1)) continue;
+    for (int f : kFeet) {
+      const Eigen::Vector3f p = foot(t, f), q = foot(t - 1, f);
+      const double step = (ground(p) - ground(q)).norm(), h = p.y() - floor_y;
+      ++pairs;
+      if (h < o.contact_height_m && step * seq.fps < o.contact_speed_m_s) skate += step, up += std::max(h, 0.0), ++contacts;
+    }
+  }
+  if (contacts > 0) s.skate_mm = 1000 * skate / contacts, s.float_mm = 1000 * up / contacts;
+  s.contact_fraction = pairs > 0 ? double(contacts) / pairs : 0;
+  return s;
+}
+
+double trunk_tilt_deg(const PoseSequence& seq) {
+  double sum = 0;
+  int64_t n = 0;
+  for (int64_t t = 0; t < seq.frames; ++t) {
+    if (!seq.is_valid(t)) continue;
+    const Eigen::Vector3f d = seq.at(t, h36m::kThorax) - seq.at(t, h36m::kPelvis);
+    if (d.norm() < 1e-6) continue;
+    sum += std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI, ++n;
+  }
+  return n > 0 ? sum / n : 0;
+}
+
+Placement place_motion(const PoseSequence& result, const TrackedVideo& target, int64_t at, RootMode mode,
+                       const PlacementOptions& o) {
+  o.validate();
+  Placement out;
+  out.mode = mode;
+  out.motion = result;
+  out.floor_y = floor_height(target.body);
+  const int64_t T = result.frames;
+  for (int64_t t = 0; t < T; ++t) out.source_path.push_back(ground(result.at(t, h36m::kPelvis)));
+  if (T == 0) return out;
+  const Eigen::Vector2d start = out.source_path.front();
+  if (mode == RootMode::kSource) {
+    out.placed_path = out.source_path;
+    out.feet_before = out.feet_after = foot_stats(out.motion, out.floor_y, o);
+    return out;
+  }
+  if (mode == RootMode::kInPlace) {
+    for (int64_t t = 0; t < T; ++t) set_frame(out.motion, t, placed(result, t, start, 0));
+    for (int64_t t = 0; t < T; ++t) out.placed_path.push_back(start);
+    out.feet_before = out.feet_after = foot_stats(out.motion, out.floor_y, o);
+    return out;
+  }
+
+  // Scene. The decoded feet may stand above or below the target's floor (the model's own stature
+  // and floor): the body is lowered or raised onto it, eased in over half a second from frame 0
+  // (the target's posture, which stands on it already).
+  PoseSequence snapped = result;
+  {
+    const double dy = out.floor_y - floor_height(result);
+    const int64_t ease = std::max<int64_t>(1, std::lround(0.5 * result.fps));
+    for (int64_t t = 1; t < T; ++t) {
+      const float d = static_cast<float>(dy * std::min<double>(1.0, double(t) / ease));
+      for (int j = 0; j < 17; ++j) snapped.set(t, j, result.at(t, j) + Eigen::Vector3f(0, d, 0));
+    }
+    out.floor_shift_m = dy;
+  }
+  // The picture the target's camera sees, the start posture's own extent included.
+  Scene scene{target, start_alignment(target, at)};
+  const int W = target.width, H = target.height;
+  double lx = 1e9, hx = -1e9, ly = 1e9, hy = -1e9;
+  for (const Eigen::Vector3f& j : frame_joints(snapped, 0)) {
+    const Eigen::Vector2d q = scene.pixel(j);
+    lx = std::min(lx, q.x()), hx = std::max(hx, q.x()), ly = std::min(ly, q.y()), hy = std::max(hy, q.y());
+  }
+  scene.x0 = std::min(o.margin * W, lx), scene.x1 = std::max(W - o.margin * W, hx);
+  scene.y0 = std::min(o.margin * H, ly), scene.y1 = std::max(H - o.margin * H, hy);
+  double nearest = 1e9;
+  Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
+  for (int64_t t = 0; t < target.body.frames; ++t) {
+    if (!target.body.is_valid(t)) continue;
+    nearest = std::min(nearest, scene.depth(target.body.at(t, h36m::kPelvis)));
+    const Eigen::Vector2d g = ground(target.body.at(t, h36m::kPelvis));
+    lo = lo.cwiseMin(g), hi = hi.cwiseMax(g);
+  }
+  scene.min_depth = std::min(o.nearest_factor * nearest, scene.depth(snapped.at(0, h36m::kPelvis)));
+  out.nearest_depth_m = scene.min_depth;
+  out.region = "picture";
+  if (target.camera.up_source == "trunk") {
+    // No floor measured from the feet: where the target person went (±0.25 m) is the floor we trust.
+    scene.footprint = true;
+    scene.box_lo = lo - Eigen::Vector2d(0.25, 0.25), scene.box_hi = hi + Eigen::Vector2d(0.25, 0.25);
+    scene.box_lo = scene.box_lo.cwiseMin(start), scene.box_hi = scene.box_hi.cwiseMax(start);
+    out.region = "footprint";
+    out.note = "the floor is not measurable in the target (its up axis comes from the trunk): the body stays "
+               "within 0.25 m of where the target person went";
+  }
+  // The allowed floor region, sampled on a grid around the start, for the debug viewer's plot.
+  {
+    const std::array<Eigen::Vector3f, 17> j0 = frame_joints(snapped, 0);
+    std::vector<Eigen::Vector2d> cells;
+    for (double dz = -6; dz <= 6; dz += 0.25)
+      for (double dx = -6; dx <= 6; dx += 0.25) {
+        std::array<Eigen::Vector3f, 17> j = j0;
+        for (Eigen::Vector3f& q : j) q.x() += static_cast<float>(dx), q.z() += static_cast<float>(dz);
+        if (scene.sees(j)) cells.push_back(start + Eigen::Vector2d(dx, dz));
+      }
+    out.region_outline = std::move(cells);
+  }
+
+  const double dt = 1 / result.fps, max_turn = o.max_turn_deg_s * M_PI / 180 * dt;
+  const int64_t ahead = std::max<int64_t>(1, std::lround(o.lookahead_s * result.fps));
+  Eigen::Vector2d pos = start;
+  double heading = 0, scale = 1;
+  out.placed_path.push_back(pos);
+  // Frames the path stays seen for, from frame t on, with this heading and stride scale.
+  auto seen_for = [&](int64_t t, const Eigen::Vector2d& from, double h, double s) {
+    Eigen::Vector2d p = from;
+    for (int64_t k = 1; k <= ahead && t + k < T; ++k) {
+      p += s * turn(out.source_path[t + k] - out.source_path[t + k - 1], h);
+      if (!scene.sees(placed(snapped, t + k, p, h))) return k - 1;
+    }
+    return ahead;
+  };
+  // A plan first: the one turn (made at the start, at most max_turn per frame) after which the
+  // whole path, at full stride, stays seen longest — a walk across a narrow frame turns into the
+  // depth the camera sees, and keeps its stride (and so its behavior) where a late swerve or a
+  // shortened stride would not. Ties go to the smallest turn.
+  auto plan_at = [&](double goal, int64_t t) { return std::copysign(std::min(std::abs(goal), max_turn * t), goal); };
+  double goal = 0;
+  {
+    int64_t best = -1;
+    for (int k = 0; k <= 24; ++k) {
+      const double g = (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 12;  // 0, ±15°, ±30°, ... ±180°
+      Eigen::Vector2d p = start;
+      int64_t seen = 0;
+      for (int64_t t = 0; t + 1 < T; ++t, ++seen) {
+        const double h = plan_at(g, t + 1);
+        p += turn(out.source_path[t + 1] - out.source_path[t], h);
+        if (!scene.sees(placed(snapped, t + 1, p, h))) break;
+      }
+      if (seen > best) best = seen, goal = g;
+    }
+  }
+  out.planned_turn_deg = goal * 180 / M_PI;
+  for (int64_t t = 0; t + 1 < T; ++t) {
+    // Follow the plan while the path ahead stays seen; else turn the way that keeps it longer.
+    const double wanted = plan_at(goal, t + 1);
+    double best_h = heading + std::clamp(wanted - heading, -max_turn, max_turn);
+    int64_t best = seen_for(t, pos, best_h, scale);
+    if (best < std::min(ahead, T - 1 - t))
+      for (double h : {heading + max_turn, heading - max_turn}) {
+        const int64_t n = seen_for(t, pos, h, scale);
+        if (n > best) best = n, best_h = h;
+      }
+    heading = best_h;
+    // The next step itself leaves the picture: shorten the stride (down to stepping in place).
+    const Eigen::Vector2d v = turn(out.source_path[t + 1] - out.source_path[t], heading);
+    double s = std::min(1.0, scale + 0.05);  // a shortened stride recovers slowly
+    while (s > 0 && !scene.sees(placed(snapped, t + 1, pos + s * v, heading))) s = std::max(0.0, s - 0.25);
+    scale = s;
+    pos += s * v;
+    out.scale = std::min(out.scale, s);
+    out.max_turn_deg = std::max(out.max_turn_deg, std::abs(heading) * 180 / M_PI);
+    out.steered_frames += std::abs(heading - plan_at(goal, t + 1)) > 1e-9;
+    set_frame(out.motion, t + 1, placed(snapped, t + 1, pos, heading));
+    out.placed_path.push_back(pos);
+  }
+  out.feet_before = foot_stats(out.motion, out.floor_y, o);
+  if (o.plant_feet) {
+    PoseSequence planted = out.motion;
+    plant(planted, out.floor_y, o);
+    // The correction must not carry the body out of the picture: frames it would are left as placed.
+    for (int64_t t = 1; t < T; ++t)
+      if (!scene.sees(frame_joints(planted, t)) && scene.sees(frame_joints(out.motion, t)))
+        for (int j = 0; j < 17; ++j) planted.set(t, j, out.motion.at(t, j));
+    out.motion = std::move(planted);
+    for (int64_t t = 0; t < T; ++t) out.placed_path[t] = ground(out.motion.at(t, h36m::kPelvis));
+  }
+  out.feet_after = foot_stats(out.motion, out.floor_y, o);
+  return out;
+}
+
+}  // namespace reenact::pipeline

@@ -1,0 +1,170 @@
+// Where the re-enacted body goes (pipeline/transfer/placement.h), on synthetic scenes with known
+// cameras: a narrow portrait frame, a camera looking down at a body walking towards it, a target
+// standing at the frame's edge; and the source / in-place modes.
+#include "pipeline/transfer/placement.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "io/core/error.h"
+#include "pipeline/transfer/reenactment_video.h"
+
+namespace reenact::pipeline {
+namespace {
+
+// A camera `height_m` above the floor, pitched down by `pitch_deg`, looking along -z.
+pose::LiftedCamera camera(int w, int h, double focal, double pitch_deg) {
+  pose::LiftedCamera c;
+  c.width = w, c.height = h, c.focal_px = focal;
+  c.principal_px = {w / 2.0, h / 2.0};
+  const double a = pitch_deg * M_PI / 180;
+  c.up_from_camera << 1, 0, 0,                        //
+      0, -std::cos(a), -std::sin(a),                  //
+      0, std::sin(a), -std::cos(a);
+  c.up_source = "feet";
+  return c;
+}
+
+// A standing body, pelvis at (x, floor + 0.95, z), ankles 7 cm above the floor.
+std::array<Eigen::Vector3f, 17> standing(float x, float floor, float z) {
+  const float o[17][3] = {{0, 0.95f, 0},     {-0.1f, 0.92f, 0},  {-0.1f, 0.5f, 0},   {-0.1f, 0.07f, 0},
+                          {0.1f, 0.92f, 0},  {0.1f, 0.5f, 0},    {0.1f, 0.07f, 0},   {0, 1.2f, 0},
+                          {0, 1.45f, 0},     {0, 1.6f, 0.05f},   {0, 1.75f, 0},      {0.18f, 1.45f, 0},
+                          {0.25f, 1.2f, 0},  {0.28f, 0.97f, 0},  {-0.18f, 1.45f, 0}, {-0.25f, 1.2f, 0},
+                          {-0.28f, 0.97f, 0}};
+  std::array<Eigen::Vector3f, 17> j;
+  for (int k = 0; k < 17; ++k) j[k] = {x + o[k][0], floor + o[k][1], z + o[k][2]};
+  return j;
+}
+
+// The target: a person standing at (x, z) for 10 frames, seen by `cam`.
+TrackedVideo scene_target(const pose::LiftedCamera& cam, float x, float floor, float z) {
+  TrackedVideo v;
+  v.video = "synthetic";
+  v.width = cam.width, v.height = cam.height, v.fps = 25;
+  v.camera = cam;
+  v.body = PoseSequence(Skeleton::h36m17(), 25, 10);
+  v.body.valid.assign(10, 1);
+  const auto j = standing(x, floor, z);
+  for (int64_t t = 0; t < 10; ++t) {
+    appearance::BodyKeypoints k;
+    for (int i = 0; i < 17; ++i) {
+      v.body.set(t, i, j[i]);
+      k.px[i] = cam.project(j[i].cast<double>()).cast<float>();
+      k.visibility[i] = 0.9f;
+    }
+    v.joints.push_back(k);
+  }
+  return v;
+}
+
+// The standing body carried along `velocity` (m/s, floor plane) for `seconds`, bobbing 3 cm.
+PoseSequence walk(const TrackedVideo& target, const Eigen::Vector2f& velocity, double seconds) {
+  const int64_t T = std::lround(seconds * 25) + 1;
+  PoseSequence m(Skeleton::h36m17(), 25, T);
+  for (int64_t t = 0; t < T; ++t)
+    for (int i = 0; i < 17; ++i) {
+      const Eigen::Vector3f p = target.body.at(0, i);
+      m.set(t, i, {p.x() + velocity.x() * t / 25.0f, p.y() + 0.03f * std::sin(t * 0.5f), p.z() + velocity.y() * t / 25.0f});
+    }
+  return m;
+}
+
+// Frames with a joint outside the picture, and the nearest pelvis depth.
+std::pair<int64_t, double> check(const PoseSequence& m, const TrackedVideo& target) {
+  const ImageAlignment a = start_alignment(target, 0);
+  int64_t outside = 0;
+  double nearest = 1e9;
+  for (int64_t t = 0; t < m.frames; ++t) {
+    bool out = false;
+    for (int j = 0; j < 17; ++j) {
+      const Eigen::Vector2d q = a.scale * target.camera.project(m.at(t, j).cast<double>()) + a.offset;
+      out |= q.x() < 0 || q.y() < 0 || q.x() >= target.width || q.y() >= target.height;
+    }
+    outside += out;
+    nearest = std::min(nearest, (target.camera.up_from_camera.transpose() * m.at(t, 0).cast<double>()).z());
+  }
+  return {outside, nearest};
+}
+
+PlacementOptions no_planting() {
+  PlacementOptions o;
+  o.plant_feet = false;
+  return o;
+}
+
+TEST(Placement, ANarrowFrameKeepsAWalkerInsideWhereTheSourcesMetresLeaveIt) {
+  const TrackedVideo target = scene_target(camera(360, 640, 560, 0), 0, -1.5f, -3.5f);
+  const PoseSequence walker = walk(target, {1.4f, 0}, 4);  // 5.6 m to the right
+  const Placement source = place_motion(walker, target, 0, RootMode::kSource, no_planting());
+  EXPECT_EQ(source.motion.xyz, walker.xyz) << "source: the model's metres as they are";
+  EXPECT_GT(check(source.motion, target).first, 60);
+  const Placement scene = place_motion(walker, target, 0, RootMode::kScene, no_planting());
+  for (int j = 0; j < 17; ++j) EXPECT_EQ(scene.motion.at(0, j), walker.at(0, j)) << "frame 0 is the target's posture";
+  EXPECT_EQ(check(scene.motion, target).first, 0);
+  EXPECT_EQ(scene.region, "picture");
+  EXPECT_TRUE(scene.max_turn_deg > 10 || scene.scale < 1) << "it turned or shortened its stride";
+  // The vertical motion is the source's, on the target's floor (a constant shift, eased in over 0.5 s).
+  const double shift = scene.motion.at(20, 0).y() - walker.at(20, 0).y();
+  EXPECT_NEAR(shift, scene.floor_shift_m, 1e-5);
+  for (int64_t t = 13; t < walker.frames; t += 7)
+    EXPECT_NEAR(scene.motion.at(t, 0).y() - walker.at(t, 0).y(), shift, 1e-5);
+  EXPECT_FALSE(scene.region_outline.empty());
+}
+
+TEST(Placement, ACameraLookingDownNeverHasTheWalkerComeNearerThanTheTargetCame) {
+  const TrackedVideo target = scene_target(camera(1280, 720, 900, 25), 0, -2.5f, -5);
+  const PoseSequence walker = walk(target, {0, 1.2f}, 4);  // 4.8 m straight at the camera
+  EXPECT_LT(check(walker, target).second, 2.0) << "the source's metres come within 2 m of the camera";
+  const Placement scene = place_motion(walker, target, 0, RootMode::kScene, no_planting());
+  const auto [outside, nearest] = check(scene.motion, target);
+  EXPECT_EQ(outside, 0);
+  EXPECT_GE(nearest, scene.nearest_depth_m - 0.03) << "at most the body's own 3 cm bob nearer";
+  EXPECT_NEAR(scene.nearest_depth_m, 0.9 * (target.camera.up_from_camera.transpose() * target.body.at(0, 0).cast<double>()).z(), 1e-6);
+}
+
+TEST(Placement, ATargetAtTheFramesEdgeWalkingOutwardsStaysInTheFrame) {
+  const pose::LiftedCamera cam = camera(1280, 720, 900, 5);
+  const TrackedVideo target = scene_target(cam, -2.0f, -1.6f, -4.5f);  // near the left edge
+  const PoseSequence walker = walk(target, {-1.0f, 0}, 4);
+  EXPECT_GT(check(walker, target).first, 40);
+  const Placement scene = place_motion(walker, target, 0, RootMode::kScene, no_planting());
+  EXPECT_EQ(check(scene.motion, target).first, 0);
+}
+
+TEST(Placement, InPlaceKeepsTheRootOnTheSpotAndItsVerticalMotion) {
+  const TrackedVideo target = scene_target(camera(640, 360, 500, 0), 0, -1.5f, -4);
+  const PoseSequence walker = walk(target, {0.8f, 0.3f}, 3);
+  const Placement p = place_motion(walker, target, 0, RootMode::kInPlace, no_planting());
+  for (int64_t t = 0; t < walker.frames; ++t) {
+    EXPECT_NEAR(p.motion.at(t, 0).x(), walker.at(0, 0).x(), 1e-5);
+    EXPECT_NEAR(p.motion.at(t, 0).z(), walker.at(0, 0).z(), 1e-5);
+    EXPECT_NEAR(p.motion.at(t, 0).y(), walker.at(t, 0).y(), 1e-5);
+  }
+}
+
+TEST(Placement, PlantedFeetStopSlidingOnTheFloor) {
+  // Both feet on the floor while the body glides: the planted root holds them (and the body) still.
+  const TrackedVideo target = scene_target(camera(1280, 720, 900, 0), 0, -1.5f, -5);
+  const PoseSequence glide = walk(target, {0.15f, 0}, 3);
+  const double floor = floor_height(target.body);
+  EXPECT_NEAR(floor, -1.5 + 0.07, 1e-5);
+  const FootStats before = foot_stats(glide, floor);
+  EXPECT_NEAR(before.skate_mm, 6, 0.5);  // 0.15 m/s at 25 fps
+  const Placement p = place_motion(glide, target, 0, RootMode::kScene, {});
+  EXPECT_LT(p.feet_after.skate_mm, 0.5 * before.skate_mm) << p.feet_after.skate_mm;
+}
+
+TEST(Placement, UnknownRootModeNamesTheChoices) {
+  try {
+    parse_root_mode("floor");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_EQ(e.code(), ErrorCode::kUsage);
+    EXPECT_NE(std::string(e.what()).find("scene, source or in-place"), std::string::npos);
+  }
+}
+
+}  // namespace
+}  // namespace reenact::pipeline
