@@ -178,19 +178,41 @@ PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const Po
   PoseSequence src = prepare_sequence(model, source, "source");
   const int64_t L = model.seq_len(), F = src.frames;
   std::vector<DecodeStep> steps;
+  PoseSequence out;
   if (F >= L) {
-    // Whole windows one after another; a remainder is re-enacted from the window that ends at the
-    // source's end, decoded from where the output is at that window's start (the chain's last
-    // window's overlapping frames are replaced by it), so every source frame has its output frame.
+    // Whole windows one after another. A remainder is re-enacted from the window that ends at the
+    // source's end, decoded from where the chain stands at that window's start; the chain is kept
+    // up to its end, the remainder's frames come from that last decode, and the few frames before
+    // the junction blend from one into the other (no jump, every window's own frames its own).
     std::vector<int64_t> starts;
     for (int64_t s = 0; s + L <= F; s += L) starts.push_back(s);
     const int64_t covered = starts.back() + L;
     if (covered < F) starts.push_back(F - L);
     const std::vector<BehaviorCode> codes = encode_at(model, src, starts);  // the posterior mean: the behavior itself
     for (const BehaviorCode& c : codes) steps.push_back({c.mu, c.start_frame, L});
-    if (covered < F)
+    if (covered == F) {
+      out = decode_steps(model, steps, target, target_frame, rigid);
+    } else {
+      const PoseSequence last = decode_steps(model, steps, target, target_frame, rigid);
+      steps.pop_back();
+      out = decode_steps(model, steps, target, target_frame, rigid);  // the chain: frames 0 .. covered
+      const int64_t blend = std::min<int64_t>(10, L - (F - covered) - 1);
+      PoseSequence joined = last;
+      for (int64_t t = covered - blend + 1; t <= covered; ++t) {
+        const float w = static_cast<float>(t - (covered - blend)) / (blend + 1);
+        for (int j = 0; j < kJoints; ++j) joined.set(t, j, (1 - w) * out.at(t, j) + w * last.at(t, j));
+      }
+      for (int64_t t = 0; t <= covered - blend; ++t)
+        for (int j = 0; j < kJoints; ++j) joined.set(t, j, out.at(t, j));
+      if (rigid && blend > 0) {
+        std::vector<float> lengths(kJoints, 0.0f);  // the target's bones at its start posture
+        for (int j = 1; j < kJoints; ++j) lengths[j] = (joined.at(0, j) - joined.at(0, joined.skeleton.parent(j))).norm();
+        keep_bone_lengths(joined, covered - blend + 1, blend, lengths);
+      }
+      out = std::move(joined);
       spdlog::info("source '{}': its last {} frames (after {} whole {}-frame windows) are re-enacted from the window "
                    "that ends at the source's end", source.source, F - covered, covered / L, L);
+    }
   } else {
     // Shorter than one window: its behavior is read from the clip played forth and back to a
     // window's length (dynamics kept, no freeze), and only its own length is decoded.
@@ -208,8 +230,8 @@ PoseSequence transfer(BehaviorModel& model, const PoseSequence& source, const Po
     spdlog::info("source '{}': {} frames, shorter than one {}-frame window; its behavior is read from it played "
                  "forth and back, and {} frames are re-enacted", source.source, F, L, F);
     steps.push_back({encode_at(model, padded, {0}).front().mu, 0, F});
+    out = decode_steps(model, steps, target, target_frame, rigid);
   }
-  PoseSequence out = decode_steps(model, steps, target, target_frame, rigid);
   out.source = "transfer: behavior of '" + source.source + "' from '" + target.source + "' frame " + std::to_string(target_frame);
   out.format = "reenact behavior transfer";
   out.action = source.action;

@@ -12,9 +12,10 @@
 // produced (the target posture for k = 0), re-canonicalised, so the pieces join without a jump.
 // Every source frame is re-enacted: the output has 1 + F frames for a source of F frames (at the
 // model's rate). A remainder after the whole windows is re-enacted from the window that ends at
-// the source's end, decoded from where the output stands at that window's start (it replaces the
-// chain's overlapping frames); a source shorter than one window is read played forth and back to a
-// window's length, and decoded for its own length. Sampling chains whole windows with fresh codes.
+// the source's end, decoded from where the chain stands at that window's start: the chain is kept
+// up to its end, the remainder's frames come from that decode, the 10 frames before the junction
+// blend from one into the other. A source shorter than one window is read played forth and back
+// to a window's length, and decoded for its own length. Sampling chains whole windows with fresh codes.
 // Bones: the model predicts every joint's position freely, and over 50 autoregressive steps short
 // bones (pelvis-hip, neck-head) drift in length (measured on the shipped model: up to ±50 %).
 // With `rigid` (the default) each output frame is rebuilt from the pelvis outwards along the

@@ -54,7 +54,7 @@ out, pairs = sys.argv[1], sys.argv[2:]
 def load(p, tag):
     f = os.path.join(out, p.replace(":", "-") + "." + tag + ".json")
     return json.load(open(f)) if os.path.exists(f) else None
-print("| source → target | run | output / source duration | whole body in picture | person found | pose consistency (torso) | foot skate out / src (mm/frame) | float (mm) | trunk tilt out / src (°) | start frame | mean d_β |")
+print("| source → target | run | output / source duration | whole body in picture | person found | pose consistency (torso) | foot skate out / src (mm/frame) | float (mm) | trunk tilt out / src (°) | start frame | mean d_β (before placement) |")
 print("|---|---|---|---|---|---|---|---|---|---|---|")
 for p in pairs:
     src = load(p, "source")
@@ -73,7 +73,10 @@ for p in pairs:
         tilt = pl.get("trunk_tilt_deg", {}) if tag != "old" else {}
         tilt_s = "%.1f / %.1f" % (tilt["output"], tilt["source"]) if tilt else "–"
         d = [w["d_beta"] for w in j["windows"] if w.get("d_beta") is not None]
-        db = "%.3f" % (sum(d) / len(d)) if d else "–"
+        db = "%.2f" % (sum(d) / len(d)) if d else "–"
+        g = [w["d_beta_generated"] for w in j["windows"] if w.get("d_beta_generated") is not None]
+        if g and tag == "new":
+            db += " (%.2f)" % (sum(g) / len(g))
         print(f"| {p.replace(':', ' → ')} | {name} | {ratio:.2f} | {100*inside:.0f} % | {100*pc.get('found_fraction', 0):.0f} % | "
               f"{pc.get('error_torso', float('nan')):.2f} | {skate} | {flt} | {tilt_s} | {j['start_frame']} | {db} |")
 PY

@@ -130,14 +130,14 @@ TEST_F(BehaviorTraining, TransferChainsWindowsFromTheTargetPosture) {
     EXPECT_EQ(e.code(), ErrorCode::kInput);
     EXPECT_NE(std::string(e.what()).find("out of range"), std::string::npos);
   }
-  // The whole windows are the chain's; the remainder's window (ending at the source's end) is
-  // decoded from where the chain stands at its start: the frames before it are the chain's.
+  // The whole windows are the chain's (up to the 10 frames blending into the remainder's window,
+  // which ends at the source's end and is decoded from where the chain stands at its start).
   const PoseSequence whole = decode_chain(m, [&] {
     std::vector<std::vector<float>> z;
     for (const BehaviorCode& c : codes) z.push_back(c.mu);
     return z;
   }(), target, 100);
-  const int64_t keep = frames_25hz - 50;  // output frames up to the remainder window's start
+  const int64_t keep = 50 * (frames_25hz / 50) - 10;  // output frames that are the chain's alone
   for (int64_t t = 0; t <= keep; ++t)
     for (int j = 0; j < 17; ++j) ASSERT_LT((out.at(t, j) - whole.at(t, j)).norm(), 1e-4) << t << " " << j;  // batch rounding
 
