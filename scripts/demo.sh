@@ -11,6 +11,7 @@ root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$root"
 scripts/setup.sh  # idempotent: seconds when everything is there, else installs and builds
 out=${REENACT_DEMO_OUT:-demo-out}
+case $out in /*) shown=$out ;; *) shown=$root/$out ;; esac
 mkdir -p "$out"
 start=$(date +%s)
 reenact=(build/pipeline/reenact)
@@ -19,7 +20,7 @@ common=(demo/source_walk.mp4 demo/target_aerobics.mp4 --appearance-model models/
 "${reenact[@]}" transfer "${common[@]}" -o "$out/side_by_side.mp4" --side-by-side
 echo
 echo "demo done in $(( $(date +%s) - start )) s:"
-echo "  result:        $root/$out/transfer.mp4"
-echo "  side by side:  $root/$out/side_by_side.mp4"
-echo "  debug viewer:  $root/$out/debug/index.html"
-echo "  summary:       $root/$out/transfer.json"
+echo "  result:        $shown/transfer.mp4"
+echo "  side by side:  $shown/side_by_side.mp4"
+echo "  debug viewer:  $shown/debug/index.html"
+echo "  summary:       $shown/transfer.json"
