@@ -22,6 +22,7 @@
 #include "pipeline/process/file_output.h"
 #include "pipeline/process/interrupt.h"
 #include "pipeline/transfer/backdrop.h"
+#include "pipeline/transfer/placement.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_config.h"
 #include "pose/pose_models.h"
@@ -148,12 +149,7 @@ int64_t first_confident_frame(const TrackedVideo& v, float min_visibility) {
 
 StartChoice choose_start_frame(const TrackedVideo& v) {
   StartChoice best;
-  // The floor: the feet's level over the frames where they are lowest (10th percentile).
-  std::vector<double> lows;
-  for (int64_t t = 0; t < v.body.frames; ++t)
-    if (v.body.is_valid(t)) lows.push_back(std::min(v.body.at(t, h36m::kLAnkle).y(), v.body.at(t, h36m::kRAnkle).y()));
-  std::sort(lows.begin(), lows.end());
-  const double floor_y = lows.empty() ? 0 : lows[lows.size() / 10];
+  const double floor_y = floor_height(v.body);
   std::vector<StartChoice> scored;
   for (size_t t = 0; t < v.joints.size(); ++t) {
     if (!v.joints[t] || !v.body.is_valid(static_cast<int64_t>(t))) continue;
