@@ -138,15 +138,6 @@ CameraMotion camera_motion_pass(const std::string& video, const TrackedVideo& v,
 
 }  // namespace
 
-int64_t first_confident_frame(const TrackedVideo& v, float min_visibility) {
-  for (size_t t = 0; t < v.joints.size(); ++t) {
-    if (!v.joints[t]) continue;
-    const auto& vis = v.joints[t]->visibility;
-    if (*std::min_element(vis.begin(), vis.end()) > min_visibility) return static_cast<int64_t>(t);
-  }
-  return -1;
-}
-
 StartChoice choose_start_frame(const TrackedVideo& v) {
   StartChoice best;
   const double floor_y = floor_height(v.body);
@@ -184,8 +175,6 @@ StartChoice choose_start_frame(const TrackedVideo& v) {
   best.why = why;
   return best;
 }
-
-int64_t default_start_frame(const TrackedVideo& v) { return choose_start_frame(v).frame; }
 
 pose::TrackOptions TrackingRequest::pose_options() const {
   pose::TrackOptions o;

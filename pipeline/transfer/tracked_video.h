@@ -65,8 +65,6 @@ using FrameProgress = std::function<void(int64_t done, int64_t total)>;
 // video when nobody is found.
 TrackedVideo track_video(const std::string& video, const TrackingRequest& request, const FrameProgress& progress = {});
 
-// First frame whose 17 joints are all visible with visibility > min_visibility; -1 if none.
-int64_t first_confident_frame(const TrackedVideo& v, float min_visibility = 0.5f);
 // The default start posture: a frame the behavior model can start from — the whole body inside
 // the picture, confident joints, and standing as the training clips start (trunk upright, both
 // feet on the floor): score = mean visibility (+0.2 if every joint is confident) − trunk tilt / 60°
@@ -79,6 +77,5 @@ struct StartChoice {
   std::string why;
 };
 StartChoice choose_start_frame(const TrackedVideo& v);
-int64_t default_start_frame(const TrackedVideo& v);  // choose_start_frame(v).frame
 
 }  // namespace reenact::pipeline
