@@ -13,5 +13,7 @@ target_sources(reenact_appearance PRIVATE appearance_options.cpp stickman.cpp pa
 target_sources(reenact_appearance PRIVATE vunet.cpp perceptual_loss.cpp look_loss.cpp appearance_model.cpp trainer.cpp detail/batch.cpp detail/elu_dropout.cpp renderer.cpp)
 # Held-out evaluation (evaluation.h): the metrics, the baselines, MoveNet pose consistency.
 target_sources(reenact_appearance PRIVATE evaluation.cpp evaluation_metrics.cpp)
+# At the person's size (native_render.h) and judged there (native_evaluation.h).
+target_sources(reenact_appearance PRIVATE native_render.cpp native_evaluation.cpp)
 # Swaps (evaluation.h evaluate_swaps): the appearance of one person in the poses of another.
 target_sources(reenact_appearance PRIVATE swap_evaluation.cpp)

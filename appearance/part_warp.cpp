@@ -70,9 +70,7 @@ float segment_distance(const Vec& p, const Vec& a, const Vec& b, float* along) {
 
 }  // namespace
 
-cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const BodyKeypoints& to, int size) {
-  if (appearance.type() != CV_8UC3 || appearance.rows != size || appearance.cols != size)
-    throw Error(ErrorCode::kInternal, "warp_parts: the appearance must be a " + std::to_string(size) + "² BGR crop");
+PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, int size) {
   const Torso tt = torso_of(to), ft = torso_of(from);
   const float scale = ft.length / tt.length;  // appearance px per target px
   // Across the torso, the widths' ratio, bounded so a side view next to a frontal one stays sane.
@@ -129,8 +127,16 @@ cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const B
       mx[x] = q.x(), my[x] = q.y(), cov[x] = 255;
     }
   }
+  return {map_x, map_y, coverage};
+}
+
+cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const BodyKeypoints& to, int size) {
+  if (appearance.type() != CV_8UC3 || appearance.rows != size || appearance.cols != size)
+    throw Error(ErrorCode::kInternal, "warp_parts: the appearance must be a " + std::to_string(size) + "² BGR crop");
+  const PartWarpMaps m = part_warp_maps(from, to, size);
+  const cv::Mat& coverage = m.coverage;
   cv::Mat bgr;
-  cv::remap(appearance, bgr, map_x, map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
+  cv::remap(appearance, bgr, m.map_x, m.map_y, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar::all(0));
   bgr.setTo(cv::Scalar::all(0), coverage == 0);
   std::vector<cv::Mat> planes;
   cv::split(bgr, planes);

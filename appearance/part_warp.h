@@ -37,6 +37,14 @@ constexpr int kPartWarpChannels = 4;
 // coverage 255 where a part lies, else 0.
 cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const BodyKeypoints& to, int size);
 
+// The same warp as sampling maps, for callers that compose it with another (native_render.h):
+// map_x, map_y CV_32F size x size (appearance px of each target pixel), coverage CV_8U (255 = a part).
+// warp_parts(a, from, to, size) = cv::remap(a, map_x, map_y, INTER_LINEAR) where covered, else 0.
+struct PartWarpMaps {
+  cv::Mat map_x, map_y, coverage;
+};
+PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, int size);
+
 // CV_8UC4 warps -> [B, 4, S, S]: RGB in [-1, 1] (0 where not covered), coverage in [0, 1].
 torch::Tensor part_warp_tensor(const std::vector<cv::Mat>& warps);
 

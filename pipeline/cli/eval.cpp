@@ -2,7 +2,8 @@
 // (behavior/evaluation.h). Auxiliary networks are trained on the training split on the spot.
 // `reenact eval appearance --model M --data person.npz [--baseline-unet U] [--swaps] [--swap-grid G.png]
 // [--json]`: the renderer on held-out frames against nearest-neighbour retrieval and the plain U-Net,
-// and optionally each person's appearance in the other persons' poses (appearance/evaluation.h).
+// and optionally each person's appearance in the other persons' poses (appearance/evaluation.h);
+// with --native, judged at the video's resolution instead (appearance/native_evaluation.h).
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -13,6 +14,7 @@
 
 #include "appearance/appearance_model.h"
 #include "appearance/evaluation.h"
+#include "appearance/native_evaluation.h"
 #include "behavior/evaluation.h"
 #include "io/core/error.h"
 #include "pipeline/cli/commands.h"
@@ -52,8 +54,12 @@ struct EvalAppearanceCliOptions {
   std::string swap_grid;  // PNG path; "" = none
   bool json = false;
   bool swaps = false;
+  bool native = false;
   std::string precision = "fp32";
   appearance::AppearanceEvalOptions options;
+  appearance::DetailOptions detail;
+  std::string examples;  // --native: folder of example PNGs
+  bool detail_from_appearance = false;
 };
 
 // The grid's folder is checked before minutes of work, not after.
@@ -85,7 +91,38 @@ std::vector<appearance::SwapScores> run_swaps(const EvalAppearanceCliOptions& o,
   return swaps;
 }
 
+// --native: the held-out frames at the video's own resolution (appearance/native_evaluation.h).
+int run_eval_native(const EvalAppearanceCliOptions& o, const GlobalOptions& global) {
+  if (!o.baseline_unet.empty() || o.swaps || !o.swap_grid.empty())
+    throw Error(ErrorCode::kUsage, "--native scores one model against its baselines; it does not take "
+                                   "--baseline-unet, --swaps or --swap-grid (run those without --native)");
+  appearance::NativeEvalOptions options;
+  options.max_frames_per_person = o.options.max_frames_per_person;
+  options.mask_dilation_px = o.options.mask_dilation_px;
+  options.min_keypoint_score = o.options.min_keypoint_score;
+  options.models_dir = o.options.models_dir.empty() ? pose::default_models_dir() : o.options.models_dir;
+  options.precision = appearance::parse_render_precision(o.precision);
+  options.detail = o.detail;
+  options.examples_dir = o.examples;
+  options.detail_from_nearest = !o.detail_from_appearance;
+  if (!options.examples_dir.empty() && !std::filesystem::is_directory(options.examples_dir))
+    throw Error(ErrorCode::kOutput, "--examples '" + o.examples + "': no such folder; create it first");
+  options.validate();  // before anything is loaded
+  auto model = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.model));
+  const appearance::PersonDataset data = appearance::load_person_dataset(o.data);
+  ProgressBar bar("eval", 0, progress_wanted(global.quiet) && !o.json);
+  const std::vector<appearance::NativeScores> rows =
+      appearance::evaluate_native(model, data, options, [&](const std::string&, int64_t done, int64_t total) {
+        bar.set_total(total);
+        bar.update(done);
+      });
+  bar.finish();
+  std::cout << (o.json ? appearance::to_json(rows, options) + "\n" : appearance::to_markdown(rows));
+  return 0;
+}
+
 int run_eval_appearance(const EvalAppearanceCliOptions& o, const GlobalOptions& global) {
+  if (o.native) return run_eval_native(o, global);
   o.options.validate();  // before anything is loaded
   if (!o.swap_grid.empty()) check_grid_folder(o.swap_grid);
   std::vector<appearance::EvaluatedModel> models{
@@ -132,6 +169,22 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
                                    "score the poses and whose colours the renders wear (a second table; JSON key \"swaps\")");
   a->add_option("--swap-grid", o->swap_grid, "Write a PNG of each appearance in another person's poses, under "
                                              "that person's real crops (implies --swaps)");
+  a->add_flag("--native", o->native, "Judge at the video's resolution: each held-out frame predicted at the size of the "
+                                     "person's box in the video (nearest neighbour, the model scaled up, the model with "
+                                     "the reference frame's detail) against the real frame, with sharpness");
+  a->add_option("--detail-strength", o->detail.strength, "--native: how much of the reference's detail (0 = none)")
+      ->capture_default_str();
+  a->add_option("--detail-agreement", o->detail.agreement_grey, "--native: grey levels of disagreement between "
+                                                                "warp and render at which the detail is off")
+      ->capture_default_str();
+  a->add_option("--detail-cut", o->detail.cut_px, "--native: resolution above which the detail replaces the render "
+                                                  "(0 = half the model's size)")
+      ->capture_default_str();
+  a->add_flag("--detail-align", o->detail.align, "--native: move the detail's warp along the optical flow from the render");
+  a->add_flag("--detail-from-appearance", o->detail_from_appearance, "--native: the detail from the appearance "
+                                                                     "frame, not from the training frame nearest in pose");
+  a->add_option("--examples", o->examples, "--native: folder for one PNG per person, real | nearest neighbour | "
+                                           "upscaled | native at the person's size");
   a->add_flag("--json", o->json, "Print one JSON object instead of the table");
   a->add_option("--max-frames", o->options.max_frames_per_person, "Held-out frames per person, the first in time (0 = all)")
       ->capture_default_str()
@@ -148,6 +201,8 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
   a->footer("Metrics: PSNR (dB), SSIM, L1 in the dilated person mask and on the crop (composites over grey, [0, 1]);\n"
             "pose error = MoveNet-thunder on the render vs the conditioning joints (torso lengths) and its missed\n"
             "keypoints; flicker = frame-to-frame change in the person region / the real video's.\n"
+            "--native: the same image metrics at the person's size in the video, and sharpness = variance of the\n"
+            "Laplacian of the prediction / the real frame's inside the person (1 = as sharp as the video).\n"
             "Swaps: person A's appearance in person B's held-out poses, same pose metrics vs B's joints; the\n"
             "diagonal (A = B) is the reference, pose numbers worse off it mean the appearance carries pose.\n"
             "Example:\n  reenact eval appearance --model aerobics.pt --data aerobics.npz --baseline-unet aerobics_unet.pt "

@@ -57,6 +57,7 @@ struct ReenactCliOptions {
   std::string precision = "auto";  // the renderer's decoder arithmetic
   std::string root = "scene";      // where the body goes (pipeline/transfer/placement.h)
   double fit_minutes = 10, fps = 0;
+  double detail = 1;               // the reference frame's detail at the person's size (appearance/native_render.h)
   int crf = 18, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
   bool no_cache = false, side_by_side = false, json = false, check_pose = false, strict = false;
@@ -155,11 +156,16 @@ int64_t start_frame(const std::string& at, const TrackedVideo& target, json& why
   return frame;
 }
 
+// Target frames the detail at the person's size comes from (native_references): enough that a pose
+// finds one near it, few enough to keep (each is the person's box at native size: ~3 MB at 1000 px).
+constexpr int kDetailReferences = 24;
+
 // The renderer of the target person: `given` (--appearance-model, loaded before the minutes of
 // work), else the shipped model fitted to the target along its track.
 std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o, const GlobalOptions& g,
                                                      std::shared_ptr<appearance::AppearanceModel> given,
-                                                     const TrackedVideo& target, int64_t at, Timings& timings, json& info) {
+                                                     const TrackedVideo& target, int64_t at, Timings& timings, json& info,
+                                                     std::shared_ptr<const std::vector<appearance::NativeReference>>& references) {
   const auto t0 = Clock::now();
   std::shared_ptr<appearance::AppearanceModel> model = std::move(given);
   if (model) {
@@ -206,6 +212,12 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
   info["precision"] = appearance::render_precision_name(renderer->precision());
   const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
   renderer->set_appearance({ref.crop}, {ref.joints});
+  if (o.detail > 0) {
+    references = std::make_shared<const std::vector<appearance::NativeReference>>(
+        native_references(target, at, kDetailReferences, appearance::DetailOptions{}.max_side_px));
+    info["detail_references"] = references->size();
+  }
+  info["detail"] = o.detail;
   timings.add("appearance", t0);
   return renderer;
 }
@@ -369,6 +381,7 @@ struct RenderJob {
   std::vector<ProjectedMotion> motions;  // one per sample (transfer: one), placed on the backdrop
   std::shared_ptr<appearance::Renderer> renderer;
   std::shared_ptr<Backdrop> backdrop;
+  std::shared_ptr<const std::vector<appearance::NativeReference>> references;  // the detail's frames
 };
 
 // The target's camera motion for --json and run.json: how the output was composited and why.
@@ -386,7 +399,10 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   const io::Rational rate = output_rate(o, job.target.video);
   const double fps_out = rate.value();
   std::vector<Compositor> comps;
-  for (const ProjectedMotion& m : job.motions) comps.emplace_back(job.renderer, job.backdrop, m.joints, fps_out);
+  appearance::DetailOptions detail;
+  detail.strength = o.detail;
+  for (const ProjectedMotion& m : job.motions)
+    comps.emplace_back(job.renderer, job.backdrop, m.joints, fps_out, job.references, detail);
   const int64_t T = comps.front().frames();
   if (debug) {
     json camera = camera_json(job.target.camera_motion, job.backdrop->mode());
@@ -620,8 +636,9 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   json placement = placement_json(placements.front(), source ? &source->body : nullptr);
 
   json appearance_info;
-  RenderJob job{o, g, source ? &*source : nullptr, target, at, motions,
-                appearance_for(o, g, std::move(appearance_model), target, at, timings, appearance_info), backdrop};
+  std::shared_ptr<const std::vector<appearance::NativeReference>> references;
+  auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, timings, appearance_info, references);
+  RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references};
   if (debug)
     debug->set_sizes(source ? source->width : target.width, source ? source->height : target.height, target.width,
                      target.height);
@@ -675,6 +692,10 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("--debug", o.debug, "Folder for frame-by-frame debugging: panels per frame, run.json, index.html");
   c->add_flag("--check-pose", o.check_pose, "Re-detect the pose in the output and report how well it follows the "
                                             "rendered poses (in the JSON summary)");
+  c->add_option("--detail", o.detail, "How much of the target frame's own detail (texture, face, hands) the person "
+                                      "takes at their size in the video: 0 = the renderer's crop scaled up, 1 = full")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 2.0));
   c->add_option("--render-batch", o.batch, "Crops per renderer call (speed / memory trade-off)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));

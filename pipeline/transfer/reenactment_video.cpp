@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 
@@ -92,8 +93,12 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
 }
 
 Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shared_ptr<Backdrop> backdrop,
-                       std::vector<BodyKeypoints> joints, double fps)
-    : renderer_(std::move(renderer)), backdrop_(std::move(backdrop)), joints_(std::move(joints)) {
+                       std::vector<BodyKeypoints> joints, double fps,
+                       std::shared_ptr<const std::vector<appearance::NativeReference>> references,
+                       appearance::DetailOptions detail)
+    : renderer_(std::move(renderer)), backdrop_(std::move(backdrop)), references_(std::move(references)),
+      detail_(detail), joints_(std::move(joints)) {
+  detail_.validate();
   std::vector<std::optional<appearance::CropBox>> raw;
   for (const auto& k : joints_) raw.emplace_back(appearance::crop_box_for(k, {}));
   if (!raw.empty()) boxes_ = appearance::smooth_boxes(raw, fps, {});
@@ -114,11 +119,16 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
     ComposedFrame f;
     f.box = boxes_[t];
     f.crop = std::move(rendered[t - first]);
-    // The alpha's faint tail (a few /255 far from the body) would tint the plate: cut it.
+    // The alpha's faint tail (a few /255 far from the body) would tint the plate, and its islands
+    // away from the body would paste blotches: cut both.
     cv::threshold(f.crop.alpha, f.crop.alpha, 6, 255, cv::THRESH_TOZERO);
+    appearance::clean_alpha(f.crop.alpha, crops[t - first]);
     f.background = backdrop_->frame(t);
     f.frame = f.background.clone();
-    appearance::paste_crop(f.frame, f.crop.bgr, f.crop.alpha, f.box);
+    const appearance::NativeReference* ref =
+        references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
+    const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
+    appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
     const cv::Mat s = appearance::draw_stickman(crops[t - first], S, stick);
     std::vector<cv::Mat> ch;
     cv::split(s, ch);
@@ -138,6 +148,29 @@ AppearanceReference reference_crop(const TrackedVideo& video, int64_t frame, int
   const cv::Mat& image = cursor.at(frame);
   const appearance::CropBox box = appearance::crop_box_for(*video.joints[frame], {});
   return {appearance::crop_image(image, box, size), appearance::to_crop(*video.joints[frame], box, size)};
+}
+
+std::vector<appearance::NativeReference> native_references(const TrackedVideo& video, int64_t at, int count,
+                                                           int max_side) {
+  std::vector<int64_t> posed;
+  for (int64_t t = 0; t < static_cast<int64_t>(video.joints.size()); ++t)
+    if (video.joints[t] && t != at) posed.push_back(t);
+  std::vector<int64_t> chosen{at};
+  const int more = std::min<int>(std::max(0, count - 1), static_cast<int>(posed.size()));
+  for (int i = 0; i < more; ++i) chosen.push_back(posed[(2 * i + 1) * posed.size() / (2 * more)]);
+  std::sort(chosen.begin(), chosen.end());
+  std::vector<appearance::NativeReference> out;
+  FrameCursor cursor(video.video, chosen.front());
+  for (int64_t t : chosen) {
+    if (t < 0 || t >= static_cast<int64_t>(video.joints.size()) || !video.joints[t]) continue;
+    const appearance::CropBox box = appearance::crop_box_for(*video.joints[t], {});
+    const int side = static_cast<int>(std::clamp<long>(std::lround(box.side_px), 16, max_side));
+    // Only the box is kept, as a frame of its own: the box's square at `side` px.
+    const appearance::CropBox local{side / 2.0, side / 2.0, static_cast<double>(side)};
+    out.push_back({appearance::crop_image(cursor.at(t), box, side), appearance::to_crop(*video.joints[t], box, side),
+                   local});
+  }
+  return out;
 }
 
 FrameCursor::FrameCursor(const std::string& video, int64_t first) : reader_(video) {

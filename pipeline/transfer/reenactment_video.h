@@ -23,6 +23,7 @@
 
 #include <opencv2/core/mat.hpp>
 
+#include "appearance/native_render.h"
 #include "appearance/person_crop.h"
 #include "appearance/renderer.h"
 #include "appearance/stickman.h"
@@ -67,8 +68,12 @@ struct ComposedFrame {
 class Compositor {
  public:
   // joints: per output frame, placed on the backdrop's frames (project_into with the backdrop).
+  // references: target frames for the detail of native_crop (appearance/native_render.h), each
+  // pose taking the nearest; null or empty, or detail.strength 0: the render scaled up.
   Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shared_ptr<Backdrop> backdrop,
-             std::vector<appearance::BodyKeypoints> joints, double fps);
+             std::vector<appearance::BodyKeypoints> joints, double fps,
+             std::shared_ptr<const std::vector<appearance::NativeReference>> references = nullptr,
+             appearance::DetailOptions detail = {});
   int64_t frames() const { return static_cast<int64_t>(joints_.size()); }
   // Frames [first, first + count) (clipped to frames()), rendered as one batch.
   std::vector<ComposedFrame> compose(int64_t first, int64_t count);
@@ -80,6 +85,8 @@ class Compositor {
   double network_s_ = 0, composite_s_ = 0;
   std::shared_ptr<appearance::Renderer> renderer_;
   std::shared_ptr<Backdrop> backdrop_;
+  std::shared_ptr<const std::vector<appearance::NativeReference>> references_;
+  appearance::DetailOptions detail_;
   std::vector<appearance::BodyKeypoints> joints_;
   std::vector<appearance::CropBox> boxes_;
 };
@@ -87,10 +94,16 @@ class Compositor {
 // The crop of `frame` of `video` around its tracked joints, and those joints in crop px: the
 // appearance the renderer is given. Error(kInput) if the frame cannot be read or has no pose.
 struct AppearanceReference {
-  cv::Mat crop;
-  appearance::BodyKeypoints joints;
+  cv::Mat crop;                        // size x size, for the renderer's code and part warp
+  appearance::BodyKeypoints joints;    // crop px
 };
 AppearanceReference reference_crop(const TrackedVideo& video, int64_t frame, int size);
+
+// The frames of the target the detail at the person's size comes from (appearance/native_render.h:
+// each output pose takes the nearest of them): `at` and up to count - 1 more, evenly spaced over
+// the frames with a pose; each kept as the person's box only (at most max_side px).
+std::vector<appearance::NativeReference> native_references(const TrackedVideo& video, int64_t at, int count,
+                                                           int max_side);
 
 // Frames by increasing index; an index past the end gives the last frame.
 class FrameCursor {

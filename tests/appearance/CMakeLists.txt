@@ -15,4 +15,6 @@ target_sources(test_appearance PRIVATE part_warp_test.cpp)
 target_sources(test_appearance PRIVATE elu_dropout_test.cpp)
 # The shipped model (models/appearance/default.pt).
 target_sources(test_appearance PRIVATE shipped_model_test.cpp)
+# Rendering at the person's size and its evaluation at native resolution (native_render.h, native_evaluation.h).
+target_sources(test_appearance PRIVATE native_render_test.cpp)
 gtest_discover_tests(test_appearance DISCOVERY_TIMEOUT 60 PROPERTIES LABELS appearance)

@@ -1,0 +1,198 @@
+#include "appearance/native_render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <fmt/format.h>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
+#include "appearance/evaluation.h"
+#include "appearance/part_warp.h"
+#include "io/core/error.h"
+#include "io/core/skeleton.h"
+
+namespace reenact::appearance {
+
+void DetailOptions::validate() const {
+  auto fail = [](const std::string& field, const std::string& value, const std::string& rule) {
+    throw Error(ErrorCode::kConfig, "render.detail." + field + " = " + value + ": " + rule);
+  };
+  if (!(strength >= 0 && strength <= 2)) fail("strength", fmt::format("{}", strength), "must be in [0, 2]");
+  if (!(agreement_grey > 0 && agreement_grey <= 255))
+    fail("agreement_grey", fmt::format("{}", agreement_grey), "must be in (0, 255]");
+  if (cut_px < 0 || (cut_px > 0 && cut_px < 8)) fail("cut_px", std::to_string(cut_px), "must be 0 or >= 8");
+  if (max_side_px < 16 || max_side_px > 8192) fail("max_side_px", std::to_string(max_side_px), "must be in [16, 8192]");
+}
+
+int native_side(const CropBox& box, const DetailOptions& options) {
+  return static_cast<int>(std::clamp<long>(std::lround(box.side_px), 16, options.max_side_px));
+}
+
+namespace {
+
+// Area average down to `cut` px, bilinear back up to the image's size.
+cv::Mat low_pass(const cv::Mat& image, int cut) {
+  cv::Mat small, up;
+  cv::resize(image, small, cv::Size(cut, cut), 0, 0, cv::INTER_AREA);
+  cv::resize(small, up, image.size(), 0, 0, cv::INTER_LINEAR);
+  return up;
+}
+
+cv::Mat gray_of(const cv::Mat& bgr32) {  // mean over the channels
+  std::vector<cv::Mat> c;
+  cv::split(bgr32, c);
+  return (c[0] + c[1] + c[2]) / 3;
+}
+
+// The warp's maps moved along the optical flow from the render to the warp (DIS, at <= 256 px,
+// where the render's own detail ends): map'(p) = map(p + flow(p)). Outside the coverage the
+// warp is filled with the render, so its edge is no feature to follow.
+PartWarpMaps aligned(const PartWarpMaps& maps, const cv::Mat& warp, const cv::Mat& render, int N) {
+  const int F = std::min(N, 256);
+  cv::Mat filled = render.clone();
+  warp.copyTo(filled, maps.coverage);
+  auto grey_at = [F](const cv::Mat& bgr) {
+    cv::Mat g, small;
+    cv::cvtColor(bgr, g, cv::COLOR_BGR2GRAY);
+    cv::resize(g, small, cv::Size(F, F), 0, 0, cv::INTER_AREA);
+    return small;
+  };
+  cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(cv::DISOpticalFlow::PRESET_MEDIUM);
+  cv::Mat flow;
+  dis->calc(grey_at(render), grey_at(filled), flow);
+  cv::Mat big;
+  cv::resize(flow, big, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
+  big *= static_cast<double>(N) / F;
+  cv::Mat fx(N, N, CV_32F), fy(N, N, CV_32F);
+  for (int y = 0; y < N; ++y) {
+    const cv::Vec2f* f = big.ptr<cv::Vec2f>(y);
+    float* px = fx.ptr<float>(y);
+    float* py = fy.ptr<float>(y);
+    for (int x = 0; x < N; ++x) px[x] = x + f[x][0], py[x] = y + f[x][1];
+  }
+  PartWarpMaps out;
+  cv::remap(maps.map_x, out.map_x, fx, fy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::remap(maps.map_y, out.map_y, fx, fy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+  cv::remap(maps.coverage, out.coverage, fx, fy, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return out;
+}
+
+}  // namespace
+
+cv::Mat high_band(const cv::Mat& bgr, const cv::Mat& coverage, int cut_px) {
+  cv::Mat x;
+  bgr.convertTo(x, CV_32FC3);
+  if (cut_px >= x.cols) return cv::Mat::zeros(x.size(), CV_32FC3);
+  if (coverage.empty()) return x - low_pass(x, cut_px);
+  cv::Mat c;
+  coverage.convertTo(c, CV_32F, 1.0 / 255);
+  cv::Mat c3;
+  cv::merge(std::vector<cv::Mat>{c, c, c}, c3);
+  const cv::Mat weighted = low_pass(x.mul(c3), cut_px);
+  const cv::Mat weight = low_pass(c, cut_px);
+  cv::Mat defined = weight > 1e-3f;
+  cv::Mat w3;
+  cv::merge(std::vector<cv::Mat>{weight, weight, weight}, w3);
+  cv::Mat low = weighted / cv::max(w3, 1e-3);
+  cv::Mat out = x - low;
+  out.setTo(cv::Scalar::all(0), ~defined);
+  return out;
+}
+
+RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const BodyKeypoints& pose,
+                         const NativeReference* reference, const DetailOptions& options) {
+  const int S = low.bgr.cols, N = native_side(box, options);
+  RenderedCrop out;
+  cv::resize(low.alpha, out.alpha, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
+  cv::resize(low.bgr, out.bgr, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
+  if (!reference || options.strength <= 0 || N <= S) return out;
+  const int cut = options.cut_px > 0 ? std::min(options.cut_px, N) : std::max(8, S / 2);
+
+  // 1. The reference carried onto the pose at N px: the part warp, then (align) moved by the
+  // optical flow from the render to it, so the texture lands where the network put the part.
+  const cv::Mat ref_crop = crop_image(reference->frame, reference->box, N);
+  PartWarpMaps maps = part_warp_maps(to_crop(reference->joints, reference->box, N), to_crop(pose, box, N), N);
+  auto sample = [&ref_crop](const PartWarpMaps& m) {
+    cv::Mat bgr;
+    cv::remap(ref_crop, bgr, m.map_x, m.map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    bgr.setTo(cv::Scalar::all(0), m.coverage == 0);
+    return bgr;
+  };
+  cv::Mat warp = sample(maps);
+  if (options.align) {
+    maps = aligned(maps, warp, out.bgr, N);
+    warp = sample(maps);
+  }
+  const cv::Mat& coverage = maps.coverage;
+
+  // 2. The bands above `cut`.
+  const cv::Mat warp_high = high_band(warp, coverage, cut);
+  const cv::Mat render_high = high_band(out.bgr, cv::Mat(), cut);
+
+  // 3. Where to trust the warp: its low frequencies agree with the render's, inside its coverage
+  // (eroded by a low-resolution pixel: at part borders the normalised average is one-sided) and
+  // the render's alpha.
+  cv::Mat w32, r32;
+  warp.convertTo(w32, CV_32FC3);
+  out.bgr.convertTo(r32, CV_32FC3);
+  cv::Mat warp_low = w32 - warp_high, render_low = r32 - render_high;
+  cv::Mat diff = cv::abs(gray_of(warp_low) - gray_of(render_low));
+  const double sigma = std::max(1.0, static_cast<double>(N) / cut);
+  cv::GaussianBlur(diff, diff, cv::Size(), sigma);
+  cv::Mat g = 1.0 - diff / options.agreement_grey;
+  g = cv::max(g, 0.0);
+  cv::Mat inside;
+  const int erode = std::max(1, static_cast<int>(std::lround(static_cast<double>(N) / cut)));
+  cv::erode(coverage, inside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * erode + 1, 2 * erode + 1)));
+  cv::Mat inside32, alpha32;
+  inside.convertTo(inside32, CV_32F, 1.0 / 255);
+  cv::GaussianBlur(inside32, inside32, cv::Size(), sigma);
+  out.alpha.convertTo(alpha32, CV_32F, 1.0 / 255);
+  g = g.mul(inside32).mul(alpha32) * options.strength;
+  cv::Mat g3;
+  cv::merge(std::vector<cv::Mat>{g, g, g}, g3);
+  const cv::Mat result = r32 + g3.mul(warp_high - render_high);
+  result.convertTo(out.bgr, CV_8UC3);  // saturating
+  return out;
+}
+
+const NativeReference* nearest_reference(const std::vector<NativeReference>& references, const BodyKeypoints& pose) {
+  if (references.empty()) return nullptr;
+  std::vector<BodyKeypoints> candidates;
+  for (const NativeReference& r : references) candidates.push_back(r.joints);
+  return &references[nearest_pose(pose, candidates)];
+}
+
+void clean_alpha(cv::Mat& alpha, const BodyKeypoints& pose, int min_alpha, int body_px) {
+  if (alpha.empty()) return;
+  if (alpha.type() != CV_8U) throw Error(ErrorCode::kInternal, "clean_alpha: CV_8U alpha expected");
+  cv::Mat body = cv::Mat::zeros(alpha.size(), CV_8U);
+  auto point = [&](int j) { return cv::Point(cvRound(pose.px[j].x()), cvRound(pose.px[j].y())); };
+  for (const auto& [a, b] : Skeleton::h36m17().bones()) cv::line(body, point(a), point(b), cv::Scalar(255), body_px);
+  const std::array<cv::Point, 4> torso = {point(h36m::kLHip), point(h36m::kLShoulder), point(h36m::kRShoulder),
+                                          point(h36m::kRHip)};
+  cv::fillConvexPoly(body, torso.data(), 4, cv::Scalar(255));
+  cv::Mat labels;
+  const int n = cv::connectedComponents(alpha >= min_alpha, labels, 8, CV_32S);
+  if (n <= 2) {  // background and at most one part: nothing to choose, unless it misses the body
+    if (n == 2 && cv::countNonZero(body & (alpha >= min_alpha)) == 0) alpha.setTo(0);
+    return;
+  }
+  std::vector<bool> keep(n, false);
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    const uchar* b = body.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (b[x] && l[x] > 0) keep[l[x]] = true;
+  }
+  for (int y = 0; y < labels.rows; ++y) {
+    const int* l = labels.ptr<int>(y);
+    uchar* a = alpha.ptr<uchar>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x] > 0 && !keep[l[x]]) a[x] = 0;
+  }
+}
+
+}  // namespace reenact::appearance

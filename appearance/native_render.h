@@ -1,0 +1,81 @@
+// From the network's crop to the pixels pasted into the frame, at the person's own size.
+//
+// The renderer works at its training size (128²); a person in a 720p–1080p video is 300–1000 px
+// tall, so a crop scaled up 3–8x is soft: no texture, smeared face and hands. Here the crop is
+// brought to the side of its box in the frame (N = the box's side in image px) and the detail the
+// network cannot carry comes from the reference frame at its own resolution:
+//   1. the reference frame, cropped around the reference person at N px, is warped part by part
+//      onto the pose at N px (appearance/part_warp.h: the network's second shape input, drawn
+//      again at the output's size); with `align`, the warp's maps are then moved along the optical
+//      flow (DIS) from the render to the warp, so a fold or a stripe lands where the network drew
+//      the part rather than where the limb segments put it (one resampling of the reference);
+//   2. the fine band is swapped: out = R + g · (HP(W) − HP(R)), with R the network's crop scaled
+//      up to N, W the warp and HP(x) = x − up(down(x)) the part of an image a crop of `cut_px`
+//      cannot hold (default: half the network's size — its renders are softer than their pixels;
+//      down: area average to cut_px, up: bilinear; the warp's averages are normalised by its
+//      coverage, so its edges carry no detail);
+//   3. g, per pixel: 1 where the warp agrees with the network's render at low frequencies (the
+//      warp put the right part there), falling to 0 at `agreement_grey` grey levels of difference
+//      (occlusions, a sleeve the reference did not show, a wrong left/right), outside the warp's
+//      coverage and where the render's alpha is 0; times `strength`.
+// Without a reference (or strength 0) the crop is only scaled up: today's 128² render, the baseline.
+//
+// The alpha is scaled up with the crop, after clean_alpha (below) removed its stray islands.
+//
+// The reference is best near the pose (same occlusions, face turned the same way): the transfer
+// keeps several target frames and takes the nearest (nearest_reference).
+//
+//   NativeReference ref{frame, joints_px, box};
+//   RenderedCrop big = native_crop(render, box, pose_px, &ref, {});  // N x N, paste with paste_crop
+#pragma once
+
+#include <vector>
+
+#include <opencv2/core/mat.hpp>
+
+#include "appearance/person_crop.h"
+#include "appearance/renderer.h"
+#include "appearance/stickman.h"
+
+namespace reenact::appearance {
+
+// The person whose look is rendered, at the resolution the camera saw them.
+struct NativeReference {
+  cv::Mat frame;          // CV_8UC3, the whole video frame
+  BodyKeypoints joints;   // image px
+  CropBox box;            // around joints (crop_box_for)
+};
+
+struct DetailOptions {
+  double strength = 1.0;        // g's ceiling: 0 = the scaled-up render only, 1 = the warp's band in full
+  double agreement_grey = 60;   // low-frequency difference (grey levels, mean over BGR) at which g reaches 0
+  int cut_px = 0;               // resolution below which the network's band is kept; 0 = half the render's
+                                // size (the renders are softer than their pixels: docs/results/native.md)
+  int max_side_px = 2048;       // native crops larger than this are made at this size (memory, time)
+  bool align = false;           // move the warp along the optical flow from the render to it (DIS): sharper
+                                // but further from the truth (docs/results/native.md), so off
+  void validate() const;        // Error(kConfig) naming the field
+};
+
+// The side in px of the crop for `box` at the person's size: round(box.side_px), 16 .. max_side_px.
+int native_side(const CropBox& box, const DetailOptions& options);
+
+// low: the network's crop (S x S) for `box`; pose: the joints it was rendered from, image px;
+// reference: null for the scaled-up render. -> N x N (native_side) crop and alpha for `box`.
+RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const BodyKeypoints& pose,
+                         const NativeReference* reference, const DetailOptions& options);
+// The reference of `references` whose pose is nearest to `pose` (evaluation.h nearest_pose), or
+// null if there is none.
+const NativeReference* nearest_reference(const std::vector<NativeReference>& references, const BodyKeypoints& pose);
+
+// The high-frequency band of `bgr` (CV_8UC3) above a crop of cut_px, weighted by `coverage`
+// (CV_8U, empty = all): x − up(down(x · c) / down(c)), CV_32FC3; 0 where the normalised average is
+// not defined (no coverage near).
+cv::Mat high_band(const cv::Mat& bgr, const cv::Mat& coverage, int cut_px);
+
+// The alpha's stray islands removed, in place: of the connected parts of alpha >= min_alpha, only
+// those touching the body (the pose's limbs and torso, drawn `body_px` wide) are kept; every other
+// pixel of those islands is set to 0. alpha: CV_8U; pose: in its px.
+void clean_alpha(cv::Mat& alpha, const BodyKeypoints& pose, int min_alpha = 16, int body_px = 3);
+
+}  // namespace reenact::appearance
