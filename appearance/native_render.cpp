@@ -20,6 +20,7 @@ void DetailOptions::validate() const {
     throw Error(ErrorCode::kConfig, "render.detail." + field + " = " + value + ": " + rule);
   };
   if (!(strength >= 0 && strength <= 2)) fail("strength", fmt::format("{}", strength), "must be in [0, 2]");
+  if (!(colour >= 0 && colour <= 1)) fail("colour", fmt::format("{}", colour), "must be in [0, 1]");
   if (!(agreement_grey > 0 && agreement_grey <= 255))
     fail("agreement_grey", fmt::format("{}", agreement_grey), "must be in (0, 255]");
   if (cut_px < 0 || (cut_px > 0 && cut_px < 8)) fail("cut_px", std::to_string(cut_px), "must be 0 or >= 8");
@@ -110,13 +111,16 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
   if (!reference || options.strength <= 0 || N <= S) return out;
   const int cut = options.cut_px > 0 ? std::min(options.cut_px, N) : std::max(8, S / 2);
 
-  // 1. The reference carried onto the pose at N px: the part warp, then (align) moved by the
-  // optical flow from the render to it, so the texture lands where the network put the part.
-  const cv::Mat ref_crop = crop_image(reference->frame, reference->box, N);
+  // 1. The reference carried onto the pose at N px: the part warp in the reference crop's pixels,
+  // taken to the reference frame's so the frame is resampled once (a second bilinear pass would
+  // blur away what this is for); then (align) moved by the optical flow from the render to it.
   PartWarpMaps maps = part_warp_maps(to_crop(reference->joints, reference->box, N), to_crop(pose, box, N), N);
-  auto sample = [&ref_crop](const PartWarpMaps& m) {
+  auto sample = [&](const PartWarpMaps& m) {
+    const cv::Mat a = reference->box.image_from_crop(N);  // reference crop px -> frame px
+    const cv::Mat fx = a.at<double>(0, 0) * m.map_x + a.at<double>(0, 1) * m.map_y + a.at<double>(0, 2);
+    const cv::Mat fy = a.at<double>(1, 0) * m.map_x + a.at<double>(1, 1) * m.map_y + a.at<double>(1, 2);
     cv::Mat bgr;
-    cv::remap(ref_crop, bgr, m.map_x, m.map_y, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    cv::remap(reference->frame, bgr, fx, fy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
     bgr.setTo(cv::Scalar::all(0), m.coverage == 0);
     return bgr;
   };
@@ -125,36 +129,56 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
     maps = aligned(maps, warp, out.bgr, N);
     warp = sample(maps);
   }
-  const cv::Mat& coverage = maps.coverage;
 
-  // 2. The bands above `cut`.
-  const cv::Mat warp_high = high_band(warp, coverage, cut);
-  const cv::Mat render_high = high_band(out.bgr, cv::Mat(), cut);
+  const cv::Rect roi = cv::boundingRect(maps.coverage);
+  if (roi.empty()) return out;
 
-  // 3. Where to trust the warp: its low frequencies agree with the render's, inside its coverage
-  // (eroded by a low-resolution pixel: at part borders the normalised average is one-sided) and
-  // the render's alpha.
-  cv::Mat w32, r32;
+  // 2. Low frequencies at `cut` px: the render's, and the warp's averaged over its coverage only
+  // (the warp is 0 outside it).
+  cv::Mat w32, c_low, warp_low, render_low;
   warp.convertTo(w32, CV_32FC3);
-  out.bgr.convertTo(r32, CV_32FC3);
-  cv::Mat warp_low = w32 - warp_high, render_low = r32 - render_high;
+  maps.coverage.convertTo(c_low, CV_32F, 1.0 / 255);
+  cv::resize(w32, warp_low, cv::Size(cut, cut), 0, 0, cv::INTER_AREA);
+  cv::resize(c_low, c_low, cv::Size(cut, cut), 0, 0, cv::INTER_AREA);
+  cv::Mat c_low3;
+  cv::merge(std::vector<cv::Mat>{c_low, c_low, c_low}, c_low3);
+  warp_low = warp_low / cv::max(c_low3, 1e-3);
+  low.bgr.convertTo(render_low, CV_32FC3);
+  cv::resize(render_low, render_low, cv::Size(cut, cut), 0, 0, cv::INTER_AREA);
+
+  // 3. Where to trust the warp, at `cut` px: its low frequencies agree with the render's, and it
+  // wholly covers the low-resolution pixel (at part borders the average is one-sided).
   cv::Mat diff = cv::abs(gray_of(warp_low) - gray_of(render_low));
-  const double sigma = std::max(1.0, static_cast<double>(N) / cut);
-  cv::GaussianBlur(diff, diff, cv::Size(), sigma);
-  cv::Mat g = 1.0 - diff / options.agreement_grey;
-  g = cv::max(g, 0.0);
-  cv::Mat inside;
-  const int erode = std::max(1, static_cast<int>(std::lround(static_cast<double>(N) / cut)));
-  cv::erode(coverage, inside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * erode + 1, 2 * erode + 1)));
-  cv::Mat inside32, alpha32;
+  cv::GaussianBlur(diff, diff, cv::Size(), 1.0);
+  cv::Mat g = cv::max(1.0 - diff / options.agreement_grey, 0.0);
+  cv::Mat inside = c_low > 0.99f, inside32;  // a low-resolution pixel wholly covered
   inside.convertTo(inside32, CV_32F, 1.0 / 255);
-  cv::GaussianBlur(inside32, inside32, cv::Size(), sigma);
-  out.alpha.convertTo(alpha32, CV_32F, 1.0 / 255);
-  g = g.mul(inside32).mul(alpha32) * options.strength;
-  cv::Mat g3;
-  cv::merge(std::vector<cv::Mat>{g, g, g}, g3);
-  const cv::Mat result = r32 + g3.mul(warp_high - render_high);
-  result.convertTo(out.bgr, CV_8UC3);  // saturating
+  cv::GaussianBlur(inside32, inside32, cv::Size(), 1.0);
+  g = g.mul(inside32) * options.strength;
+  cv::Mat g_big;
+  cv::resize(g, g_big, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
+
+  // 4. The bands swapped, in one pass over the warp's footprint, where the render's alpha and the
+  // warp's coverage are: out = R + g ((W - R) - (1 - colour) (LP(W) - LP(R))).
+  const float keep_coarse = static_cast<float>(1 - options.colour);
+  cv::Mat coarse;  // LP(W) - LP(R) at N px, only when part of it is kept from the render
+  if (keep_coarse > 0) cv::resize(warp_low - render_low, coarse, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
+  for (int y = roi.y; y < roi.y + roi.height; ++y) {
+    const float* gp = g_big.ptr<float>(y);
+    const uchar* a = out.alpha.ptr<uchar>(y);
+    const uchar* cov = maps.coverage.ptr<uchar>(y);
+    const cv::Vec3b* w = warp.ptr<cv::Vec3b>(y);
+    const cv::Vec3f* d = keep_coarse > 0 ? coarse.ptr<cv::Vec3f>(y) : nullptr;
+    cv::Vec3b* r = out.bgr.ptr<cv::Vec3b>(y);
+    for (int x = roi.x; x < roi.x + roi.width; ++x) {
+      const float k = gp[x] * (a[x] / 255.0f);
+      if (k <= 0 || !cov[x]) continue;
+      for (int c = 0; c < 3; ++c) {
+        const float delta = (w[x][c] - r[x][c]) - (d ? keep_coarse * d[x][c] : 0.0f);
+        r[x][c] = cv::saturate_cast<uchar>(r[x][c] + k * delta);
+      }
+    }
+  }
   return out;
 }
 

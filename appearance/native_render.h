@@ -4,20 +4,22 @@
 // tall, so a crop scaled up 3–8x is soft: no texture, smeared face and hands. Here the crop is
 // brought to the side of its box in the frame (N = the box's side in image px) and the detail the
 // network cannot carry comes from the reference frame at its own resolution:
-//   1. the reference frame, cropped around the reference person at N px, is warped part by part
-//      onto the pose at N px (appearance/part_warp.h: the network's second shape input, drawn
-//      again at the output's size); with `align`, the warp's maps are then moved along the optical
-//      flow (DIS) from the render to the warp, so a fold or a stripe lands where the network drew
-//      the part rather than where the limb segments put it (one resampling of the reference);
-//   2. the fine band is swapped: out = R + g · (HP(W) − HP(R)), with R the network's crop scaled
-//      up to N, W the warp and HP(x) = x − up(down(x)) the part of an image a crop of `cut_px`
-//      cannot hold (default: half the network's size — its renders are softer than their pixels;
-//      down: area average to cut_px, up: bilinear; the warp's averages are normalised by its
-//      coverage, so its edges carry no detail);
-//   3. g, per pixel: 1 where the warp agrees with the network's render at low frequencies (the
-//      warp put the right part there), falling to 0 at `agreement_grey` grey levels of difference
-//      (occlusions, a sleeve the reference did not show, a wrong left/right), outside the warp's
-//      coverage and where the render's alpha is 0; times `strength`.
+//   1. the reference frame is warped part by part onto the pose at N px (appearance/part_warp.h:
+//      the network's second shape input, drawn again at the output's size, sampling the frame
+//      once); with `align`, the warp's maps are moved along the optical flow (DIS) from the render
+//      to the warp first (measured: sharper, but further from the truth; off);
+//   2. the bands are swapped: out = R + g · (HP(W) − HP(R)) + colour · g · (LP(W) − LP(R)), with R
+//      the network's crop scaled up to N, W the warp, LP(x) = up(down(x)) what a crop of `cut_px`
+//      holds (default: half the network's size — its renders are softer than their pixels; down:
+//      area average, the warp's normalised by its coverage so its edges carry nothing; up:
+//      bilinear) and HP(x) = x − LP(x). With colour 1 (default) that is R + g · (W − R): the
+//      camera's own pixels where they can be trusted, the network's everywhere else;
+//   3. g, per pixel (computed at cut_px, scaled up): 1 where the warp agrees with the render at
+//      low frequencies (the warp put the right part there), falling to 0 at `agreement_grey`
+//      grey levels of difference (occlusions, a sleeve the reference did not show, a wrong
+//      left/right), 0 where the warp does not wholly cover a low-resolution pixel and where the
+//      render's alpha is 0; times `strength`. The network still decides the pose, the outline,
+//      and whatever the reference does not show.
 // Without a reference (or strength 0) the crop is only scaled up: today's 128² render, the baseline.
 //
 // The alpha is scaled up with the crop, after clean_alpha (below) removed its stray islands.
@@ -52,6 +54,8 @@ struct DetailOptions {
   int cut_px = 0;               // resolution below which the network's band is kept; 0 = half the render's
                                 // size (the renders are softer than their pixels: docs/results/native.md)
   int max_side_px = 2048;       // native crops larger than this are made at this size (memory, time)
+  double colour = 1;            // also this share of the warp's coarse band (its colours) where g trusts it:
+                                // 1 = where g is 1, the warp itself (truer colours than a short fit's render)
   bool align = false;           // move the warp along the optical flow from the render to it (DIS): sharper
                                 // but further from the truth (docs/results/native.md), so off
   void validate() const;        // Error(kConfig) naming the field

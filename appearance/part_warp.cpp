@@ -86,12 +86,30 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
   cv::Mat map_x(size, size, CV_32F, cv::Scalar(-10)), map_y(size, size, CV_32F, cv::Scalar(-10));
   cv::Mat coverage = cv::Mat::zeros(size, size, CV_8U);
   const Vec shoulder_t = tt.hip + tt.axis * tt.length;
-  for (int y = 0; y < size; ++y) {
+  // Only pixels within reach of a part can be covered: loop over the parts' bounding box (at the
+  // output's size this is a fraction of the square).
+  float bx0 = tt.hip.x(), bx1 = bx0, by0 = tt.hip.y(), by1 = by0;
+  auto extend = [&](const Vec& p) {
+    bx0 = std::min(bx0, p.x()), bx1 = std::max(bx1, p.x()), by0 = std::min(by0, p.y()), by1 = std::max(by1, p.y());
+  };
+  float reach = kTorsoRadius;
+  for (const Limb& l : kLimbs) {
+    extend(to.px[l.a]), extend(to.px[l.b] + l.extension * (to.px[l.b] - to.px[l.a]));
+    reach = std::max(reach, l.radius);
+  }
+  for (const int j : {kLHip, kRHip, kLShoulder, kRShoulder}) extend(to.px[j]);
+  extend(shoulder_t);
+  const float margin = reach * tt.length + 2;
+  const int x_begin = std::clamp(static_cast<int>(std::floor(bx0 - margin)), 0, size);
+  const int x_end = std::clamp(static_cast<int>(std::ceil(bx1 + margin)) + 1, 0, size);
+  const int y_begin = std::clamp(static_cast<int>(std::floor(by0 - margin)), 0, size);
+  const int y_end = std::clamp(static_cast<int>(std::ceil(by1 + margin)) + 1, 0, size);
+  for (int y = y_begin; y < y_end; ++y) {
     float* mx = map_x.ptr<float>(y);
     float* my = map_y.ptr<float>(y);
     uchar* cov = coverage.ptr<uchar>(y);
     const uchar* in_torso = torso_mask.ptr<uchar>(y);
-    for (int x = 0; x < size; ++x) {
+    for (int x = x_begin; x < x_end; ++x) {
       const Vec p(static_cast<float>(x), static_cast<float>(y));
       int best = -1;
       float best_ratio = 1, best_u = 0;

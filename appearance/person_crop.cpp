@@ -99,21 +99,30 @@ BodyKeypoints to_image(const BodyKeypoints& crop_px, const CropBox& box, int siz
 
 void paste_crop(cv::Mat& frame, const cv::Mat& crop_bgr, const cv::Mat& crop_alpha, const CropBox& box) {
   const int size = crop_bgr.cols;
-  const cv::Mat m = box.image_from_crop(size);
+  // Only the box's footprint can change: warp into that rectangle of the frame, not the frame.
+  const cv::Rect footprint(static_cast<int>(std::floor(box.cx - box.side_px / 2)) - 1,
+                           static_cast<int>(std::floor(box.cy - box.side_px / 2)) - 1,
+                           static_cast<int>(std::ceil(box.side_px)) + 3, static_cast<int>(std::ceil(box.side_px)) + 3);
+  const cv::Rect area = footprint & cv::Rect(0, 0, frame.cols, frame.rows);
+  if (area.empty()) return;
+  cv::Mat m = box.image_from_crop(size);
+  m.at<double>(0, 2) -= area.x, m.at<double>(1, 2) -= area.y;
   cv::Mat rgb, alpha;
-  cv::warpAffine(crop_bgr, rgb, m, frame.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  cv::warpAffine(crop_alpha, alpha, m, frame.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
-  // Only the crop's footprint changes; blend there in float.
-  const cv::Rect roi = cv::boundingRect(alpha) & cv::Rect(0, 0, frame.cols, frame.rows);
+  cv::warpAffine(crop_bgr, rgb, m, area.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  cv::warpAffine(crop_alpha, alpha, m, area.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  const cv::Rect roi = cv::boundingRect(alpha);
   if (roi.empty()) return;
-  cv::Mat f, r, a;
-  frame(roi).convertTo(f, CV_32FC3);
-  rgb(roi).convertTo(r, CV_32FC3);
-  alpha(roi).convertTo(a, CV_32F, 1.0 / 255);
-  cv::Mat a3;
-  cv::merge(std::vector<cv::Mat>{a, a, a}, a3);
-  cv::Mat blended = r.mul(a3) + f.mul(cv::Scalar::all(1.0) - a3);
-  blended.convertTo(frame(roi), CV_8UC3);
+  cv::Mat target = frame(area)(roi);
+  for (int y = 0; y < roi.height; ++y) {
+    const uchar* a = alpha.ptr<uchar>(roi.y + y) + roi.x;
+    const cv::Vec3b* r = rgb.ptr<cv::Vec3b>(roi.y + y) + roi.x;
+    cv::Vec3b* f = target.ptr<cv::Vec3b>(y);
+    for (int x = 0; x < roi.width; ++x) {
+      if (a[x] == 0) continue;
+      const float w = a[x] / 255.0f;
+      for (int c = 0; c < 3; ++c) f[x][c] = cv::saturate_cast<uchar>(r[x][c] * w + f[x][c] * (1 - w));
+    }
+  }
 }
 
 }  // namespace reenact::appearance

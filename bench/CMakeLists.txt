@@ -31,3 +31,8 @@ target_link_libraries(focal_check PRIVATE reenact_pose)
 
 add_executable(mask_check mask_check.cpp)
 target_link_libraries(mask_check PRIVATE reenact_pose ${OpenCV_LIBS})
+
+# Rendering at the person's size (appearance/native_render.h): ms per frame at 720p and 1080p, peak RSS.
+add_executable(native_render_bench native_render_bench.cpp)
+target_link_libraries(native_render_bench PRIVATE reenact_appearance reenact_pipeline)
+target_compile_definitions(native_render_bench PRIVATE REENACT_DEFAULT_TEST_DATA="${REENACT_DEFAULT_TEST_DATA}")

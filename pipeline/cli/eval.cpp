@@ -180,6 +180,8 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
   a->add_option("--detail-cut", o->detail.cut_px, "--native: resolution above which the detail replaces the render "
                                                   "(0 = half the model's size)")
       ->capture_default_str();
+  a->add_option("--detail-colour", o->detail.colour, "--native: share of the warp's coarse band (colours) taken too")
+      ->capture_default_str();
   a->add_flag("--detail-align", o->detail.align, "--native: move the detail's warp along the optical flow from the render");
   a->add_flag("--detail-from-appearance", o->detail_from_appearance, "--native: the detail from the appearance "
                                                                      "frame, not from the training frame nearest in pose");
