@@ -80,6 +80,16 @@ std::map<int64_t, cv::Mat> read_frames(const VideoEntry& video, const std::set<i
   return out;
 }
 
+// A frame of the dataset as the detail's reference: the whole frame, its joints, and its mask at
+// the frame's size (from the crop's).
+NativeReference reference_of(const PersonFrame& f, const std::map<int64_t, cv::Mat>& frames, int S) {
+  const cv::Mat& image = frames.at(f.frame);
+  cv::Mat person;
+  cv::warpAffine(f.mask, person, f.box.image_from_crop(S), image.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT,
+                 cv::Scalar(0));
+  return {image, to_image(f.joints, f.box, S), f.box, person, f.box.side_px / S};
+}
+
 }  // namespace
 
 void NativeEvalOptions::validate() const {
@@ -155,7 +165,7 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
     const std::map<int64_t, cv::Mat> frames = read_frames(video, wanted);
     const PersonFrame& a = data.frames[plan.appearance];
     renderer.set_appearance({a.image}, {a.joints});
-    const NativeReference reference{frames.at(a.frame), to_image(a.joints, a.box, S), a.box};
+    const NativeReference reference = reference_of(a, frames, S);
     std::array<Sums, 3> sums;
 
     for (size_t i = 0; i < plan.held.size(); i += options.render_batch) {
@@ -189,9 +199,14 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
             const cv::Mat crop = crop_image(frames.at(n.frame), n.box, N);
             pred = composite_over_grey(rebox(crop, h.box, judge, N), rebox(n.mask, h.box, judge, N));
           } else {
-            const PersonFrame& n = data.frames[neighbour.at(chunk[k])];
-            const NativeReference nearest{frames.at(n.frame), to_image(n.joints, n.box, S), n.box};
-            const NativeReference* ref = m == 2 ? (options.detail_from_nearest ? &nearest : &reference) : nullptr;
+            NativeReference nearest;
+            const NativeReference* ref = nullptr;
+            if (m == 2 && options.detail_from_nearest) {
+              nearest = reference_of(data.frames[neighbour.at(chunk[k])], frames, S);
+              ref = &nearest;
+            } else if (m == 2) {
+              ref = &reference;
+            }
             const RenderedCrop big = native_crop(low[k], h.box, pose_px, ref, options.detail);
             pred = composite_over_grey(rebox(big.bgr, h.box, judge, N), rebox(big.alpha, h.box, judge, N));
           }

@@ -115,12 +115,22 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
   // taken to the reference frame's so the frame is resampled once (a second bilinear pass would
   // blur away what this is for); then (align) moved by the optical flow from the render to it.
   PartWarpMaps maps = part_warp_maps(to_crop(reference->joints, reference->box, N), to_crop(pose, box, N), N);
-  auto sample = [&](const PartWarpMaps& m) {
+  auto sample = [&](PartWarpMaps& m) {
     const cv::Mat a = reference->box.image_from_crop(N);  // reference crop px -> frame px
     const cv::Mat fx = a.at<double>(0, 0) * m.map_x + a.at<double>(0, 1) * m.map_y + a.at<double>(0, 2);
     const cv::Mat fy = a.at<double>(1, 0) * m.map_x + a.at<double>(1, 1) * m.map_y + a.at<double>(1, 2);
     cv::Mat bgr;
     cv::remap(reference->frame, bgr, fx, fy, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+    if (!reference->mask.empty()) {
+      cv::Mat person;
+      cv::remap(reference->mask, person, fx, fy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+      const double scale = static_cast<double>(N) / reference->box.side_px;  // output px per frame px
+      const int widen = static_cast<int>(std::lround(reference->mask_px * scale));
+      person = person >= 128;
+      if (widen > 0)
+        cv::dilate(person, person, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * widen + 1, 2 * widen + 1)));
+      m.coverage.setTo(0, person == 0);
+    }
     bgr.setTo(cv::Scalar::all(0), m.coverage == 0);
     return bgr;
   };
@@ -148,7 +158,8 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
 
   // 3. Where to trust the warp, at `cut` px: its low frequencies agree with the render's, and it
   // wholly covers the low-resolution pixel (at part borders the average is one-sided).
-  cv::Mat diff = cv::abs(gray_of(warp_low) - gray_of(render_low));
+  // Per channel, not of the grey: skin over a pale blue dress has the same grey, not the same colour.
+  cv::Mat diff = gray_of(cv::abs(warp_low - render_low));
   cv::GaussianBlur(diff, diff, cv::Size(), 1.0);
   cv::Mat g = cv::max(1.0 - diff / options.agreement_grey, 0.0);
   cv::Mat inside = c_low > 0.99f, inside32;  // a low-resolution pixel wholly covered

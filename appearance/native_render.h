@@ -6,7 +6,7 @@
 // network cannot carry comes from the reference frame at its own resolution:
 //   1. the reference frame is warped part by part onto the pose at N px (appearance/part_warp.h:
 //      the network's second shape input, drawn again at the output's size, sampling the frame
-//      once); with `align`, the warp's maps are moved along the optical flow (DIS) from the render
+//      once), its coverage limited to where the reference's mask has the person; with `align`, the warp's maps are moved along the optical flow (DIS) from the render
 //      to the warp first (measured: sharper, but further from the truth; off);
 //   2. the bands are swapped: out = R + g · (HP(W) − HP(R)) + colour · g · (LP(W) − LP(R)), with R
 //      the network's crop scaled up to N, W the warp, LP(x) = up(down(x)) what a crop of `cut_px`
@@ -46,11 +46,16 @@ struct NativeReference {
   cv::Mat frame;          // CV_8UC3, the whole video frame
   BodyKeypoints joints;   // image px
   CropBox box;            // around joints (crop_box_for)
+  cv::Mat mask;           // CV_8U as frame, 255 = the person; empty = unknown (everywhere). The warp
+                          // takes only the person's pixels: a limb's radius reaching past an arm
+                          // would otherwise carry the background onto the body
+  double mask_px = 1;     // the mask's own pixel in frame px (a mask scaled up from 128² is coarse):
+                          // it is widened by this much, so its uncertain edge keeps the body's pixels
 };
 
 struct DetailOptions {
   double strength = 1.0;        // g's ceiling: 0 = the scaled-up render only, 1 = the warp's band in full
-  double agreement_grey = 60;   // low-frequency difference (grey levels, mean over BGR) at which g reaches 0
+  double agreement_grey = 60;   // low-frequency difference (grey levels, mean |difference| of B, G, R) at which g is 0
   int cut_px = 0;               // resolution below which the network's band is kept; 0 = half the render's
                                 // size (the renders are softer than their pixels: docs/results/native.md)
   int max_side_px = 2048;       // native crops larger than this are made at this size (memory, time)

@@ -382,6 +382,8 @@ struct RenderJob {
   std::shared_ptr<appearance::Renderer> renderer;
   std::shared_ptr<Backdrop> backdrop;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;  // the detail's frames
+  // --check-pose with --side-by-side: the result panel alone is also written here, for the check
+  std::string check_video;
 };
 
 // The target's camera motion for --json and run.json: how the output was composited and why.
@@ -422,7 +424,7 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   w.fps = rate;
   w.crf = o.crf;
   w.audio_from = audio_file(o);
-  std::optional<io::VideoWriter> writer;
+  std::optional<io::VideoWriter> writer, check_writer;
   cv::Size size;
   double encode_s = 0;
   ProgressBar bar("render", T, progress_wanted(job.g.quiet));
@@ -453,6 +455,12 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
       }
       const auto te = Clock::now();
       writer->write(frame);
+      if (!job.check_video.empty()) {
+        io::WriterOptions plain;
+        plain.fps = rate;
+        if (!check_writer) check_writer.emplace(job.check_video, result.cols, result.rows, plain);
+        check_writer->write(result);
+      }
       encode_s += std::chrono::duration<double>(Clock::now() - te).count();
       if (debug) {
         const ComposedFrame& c = batch.front()[i];
@@ -476,6 +484,7 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   if (!writer) throw Error(ErrorCode::kInput, "nothing to render into '" + o.out + "': the re-enactment has no frames");
   const auto tc = Clock::now();
   writer->close();
+  if (check_writer) check_writer->close();
   encode_s += std::chrono::duration<double>(Clock::now() - tc).count();
   timings.add("render_encode", t0);
   double network = 0, composite = 0;
@@ -502,11 +511,20 @@ json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int6
 }
 
 void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary, const Timings& timings,
-                const std::vector<ProjectedMotion>& motions, std::optional<DebugWriter>& debug, Clock::time_point t0) {
+                const std::vector<ProjectedMotion>& motions, std::optional<DebugWriter>& debug, Clock::time_point t0,
+                const std::string& check_video = "") {
   if (o.check_pose) {
     ProgressBar bar("check pose", motions.front().poses.frames, progress_wanted(g.quiet));
-    const PoseConsistency c =
-        pose_consistency(o.out, motions.front().joints, o.models_dir, [&bar](int64_t d, int64_t) { bar.update(d); });
+    // With --side-by-side, the result panel alone (written beside the output, removed after).
+    const std::string checked = check_video.empty() ? o.out : check_video;
+    PoseConsistency c;
+    try {
+      c = pose_consistency(checked, motions.front().joints, o.models_dir, [&bar](int64_t d, int64_t) { bar.update(d); });
+    } catch (...) {
+      if (!check_video.empty()) fs::remove(check_video);
+      throw;
+    }
+    if (!check_video.empty()) fs::remove(check_video);
     bar.finish();
     summary["pose_consistency"] = {{"error_torso", c.error}, {"frozen_baseline_torso", c.frozen},
                                    {"found_fraction", c.found_fraction}, {"frames", c.frames}};
@@ -591,8 +609,6 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   check_not_an_input(o.out, {o.source, o.target, o.appearance_model, o.behavior_model});
   if (sampling && o.check_pose && (o.side_by_side || o.count > 1))
     throw Error(ErrorCode::kUsage, "--check-pose measures one plain sample; use -n 1 without --side-by-side");
-  if (!sampling && o.check_pose && o.side_by_side)
-    throw Error(ErrorCode::kUsage, "--check-pose measures the plain output; leave out --side-by-side");
   if (!sampling && !fs::is_regular_file(o.source))
     throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
   if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
@@ -639,6 +655,9 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;
   auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, timings, appearance_info, references);
   RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references};
+  if (o.check_pose && o.side_by_side)  // the check scores the result panel alone
+    job.check_video =
+        (fs::temp_directory_path() / ("reenact-check-pose-" + std::to_string(::getpid()) + ".mp4")).string();
   if (debug)
     debug->set_sizes(source ? source->width : target.width, source ? source->height : target.height, target.width,
                      target.height);
@@ -656,7 +675,7 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   summary["placement"] = placement;
   summary["start"] = start_info;
   if (debug) debug->set_placement(placement_plot(placements.front()));
-  finish_run(o, g, summary, timings, motions, debug, t0);
+  finish_run(o, g, summary, timings, motions, debug, t0, job.check_video);
   return 0;
 }
 

@@ -167,8 +167,10 @@ std::vector<appearance::NativeReference> native_references(const TrackedVideo& v
     const int side = static_cast<int>(std::clamp<long>(std::lround(box.side_px), 16, max_side));
     // Only the box is kept, as a frame of its own: the box's square at `side` px.
     const appearance::CropBox local{side / 2.0, side / 2.0, static_cast<double>(side)};
+    const cv::Mat mask = video.pose.full_mask(t);
     out.push_back({appearance::crop_image(cursor.at(t), box, side), appearance::to_crop(*video.joints[t], box, side),
-                   local});
+                   local, mask.empty() ? cv::Mat() : appearance::crop_image(mask, box, side, true),
+                   (1 / video.pose.mask_scale) * side / box.side_px});
   }
   return out;
 }

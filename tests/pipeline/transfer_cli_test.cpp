@@ -231,6 +231,26 @@ TEST(TransferCli, HandHeldTargetKeepsItsCameraInTheOutput) {
   EXPECT_LT(aligned, 0.3 * unaligned);
 }
 
+// --check-pose with --side-by-side scores the result panel alone (written to a temporary file,
+// removed after), as it scores a plain output: one run gives both.
+TEST(TransferCli, CheckPoseScoresTheResultPanelOfASideBySide) {
+  Clips c;
+  const std::string out = c.dir.file("sbs.mp4"), tmp = c.dir.file("tmp");
+  fs::create_directories(tmp);
+  const json j = parse(test::run_command("TMPDIR=" + shell_quote(tmp) + " " +
+                                   c.command("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) +
+                                             " --appearance-model " + shell_quote(shipped_model()) +
+                                             " --side-by-side --check-pose --json -o " + shell_quote(out))));
+  ASSERT_FALSE(j.empty());
+  io::VideoReader reader(out);
+  EXPECT_GT(reader.frame_width(), 2 * reader.frame_height());  // source | target | result
+  const json& pc = j["pose_consistency"];
+  EXPECT_EQ(pc["frames"], 78);
+  EXPECT_GE(pc["found_fraction"].get<double>(), 0.9);
+  EXPECT_LT(pc["error_torso"].get<double>(), 0.3);
+  EXPECT_TRUE(fs::is_empty(tmp)) << "the result panel's video was left in " << tmp;
+}
+
 TEST(TransferCli, SampleRendersAGridOfNewBehaviours) {
   Clips c;
   const std::string out = c.dir.file("samples.mp4");
