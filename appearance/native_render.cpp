@@ -134,6 +134,9 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
     bgr.setTo(cv::Scalar::all(0), m.coverage == 0);
     return bgr;
   };
+  // An arm over the body takes no detail: the reference's pixels within an arm's radius may be the
+  // dress beside it (a seam drawn along the arm), and in front or behind is the network's call.
+  maps.coverage.setTo(0, maps.contested);
   cv::Mat warp = sample(maps);
   if (options.align) {
     maps = aligned(maps, warp, out.bgr, N);

@@ -6,7 +6,8 @@
 // network cannot carry comes from the reference frame at its own resolution:
 //   1. the reference frame is warped part by part onto the pose at N px (appearance/part_warp.h:
 //      the network's second shape input, drawn again at the output's size, sampling the frame
-//      once), its coverage limited to where the reference's mask has the person; with `align`, the warp's maps are moved along the optical flow (DIS) from the render
+//      once), its coverage limited to where the reference's mask has the person and to pixels no
+//      arm crossing the torso contests (there the reference may hold the dress beside the arm); with `align`, the warp's maps are moved along the optical flow (DIS) from the render
 //      to the warp first (measured: sharper, but further from the truth; off);
 //   2. the bands are swapped: out = R + g · (HP(W) − HP(R)) + colour · g · (LP(W) − LP(R)), with R
 //      the network's crop scaled up to N, W the warp, LP(x) = up(down(x)) what a crop of `cut_px`

@@ -84,7 +84,7 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
   cv::fillConvexPoly(torso_mask, quad.data(), 4, cv::Scalar(255));
 
   cv::Mat map_x(size, size, CV_32F, cv::Scalar(-10)), map_y(size, size, CV_32F, cv::Scalar(-10));
-  cv::Mat coverage = cv::Mat::zeros(size, size, CV_8U);
+  cv::Mat coverage = cv::Mat::zeros(size, size, CV_8U), contested = cv::Mat::zeros(size, size, CV_8U);
   const Vec shoulder_t = tt.hip + tt.axis * tt.length;
   // Only pixels within reach of a part can be covered: loop over the parts' bounding box (at the
   // output's size this is a fraction of the square).
@@ -142,10 +142,19 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
         const Vec nf = len_f > 1e-3f ? Vec(perpendicular(ef / len_f)) : ft.across;
         q = af + best_u * ef + nf * ((p - a).dot(n) * scale);
       }
+      // An arm over the torso: which is in front is the network's call (occlusion is not modelled).
+      if (best >= 0 && best < 4 && in_torso[x]) {  // an arm's pixel in the torso: is its bone over it too?
+        const Limb& l = kLimbs[best];
+        const Vec a = to.px[l.a], b = to.px[l.b] + l.extension * (to.px[l.b] - to.px[l.a]);
+        const Vec on_bone = a + std::clamp(best_u / (1 + l.extension), 0.f, 1.f) * (b - a);
+        const int bx = cvRound(on_bone.x()), by = cvRound(on_bone.y());
+        if (bx >= 0 && by >= 0 && bx < size && by < size && torso_mask.at<uchar>(by, bx))
+          contested.at<uchar>(y, x) = 255;
+      }
       mx[x] = q.x(), my[x] = q.y(), cov[x] = 255;
     }
   }
-  return {map_x, map_y, coverage};
+  return {map_x, map_y, coverage, contested};
 }
 
 cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const BodyKeypoints& to, int size) {

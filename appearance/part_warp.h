@@ -38,10 +38,12 @@ constexpr int kPartWarpChannels = 4;
 cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const BodyKeypoints& to, int size);
 
 // The same warp as sampling maps, for callers that compose it with another (native_render.h):
-// map_x, map_y CV_32F size x size (appearance px of each target pixel), coverage CV_8U (255 = a part).
+// map_x, map_y CV_32F size x size (appearance px of each target pixel), coverage CV_8U (255 = a part);
+// contested CV_8U: 255 where an arm whose bone lies over the torso's quadrilateral took a pixel of it (an arm over the body:
+// whether it is in front is not known here).
 // warp_parts(a, from, to, size) = cv::remap(a, map_x, map_y, INTER_LINEAR) where covered, else 0.
 struct PartWarpMaps {
-  cv::Mat map_x, map_y, coverage;
+  cv::Mat map_x, map_y, coverage, contested;
 };
 PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, int size);
 
