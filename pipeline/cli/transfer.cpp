@@ -506,6 +506,7 @@ json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int6
           {"start_frame", at},
           {"target", {{"video", target.video}, {"frames", target.joints.size()}, {"fps", target.fps},
                       {"cached", target.from_cache}, {"plate_hole_fraction", target.plate_hole_fraction},
+                      {"plate_hole_contrast", target.plate_hole_contrast},
                       {"camera", camera_json(target.camera_motion, Backdrop::mode_for(target))}}},
           {"behavior_model", o.behavior_model}};
 }

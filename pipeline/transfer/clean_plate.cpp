@@ -14,6 +14,7 @@ void CleanPlateOptions::validate() const {
     throw Error(ErrorCode::kConfig, "clean plate mask_dilation_px = " + std::to_string(mask_dilation_px) + ": must be in [0, 200]");
   if (min_samples < 1) throw Error(ErrorCode::kConfig, "clean plate min_samples must be >= 1");
   if (!(inpaint_radius_px > 0)) throw Error(ErrorCode::kConfig, "clean plate inpaint_radius_px must be > 0");
+  if (reliable_samples < 1) throw Error(ErrorCode::kConfig, "clean plate reliable_samples must be >= 1");
 }
 
 CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,
@@ -49,6 +50,7 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
   CleanPlate plate;
   plate.bgr = cv::Mat(size, CV_8UC3, cv::Scalar::all(0));
   plate.holes = cv::Mat(size, CV_8U, cv::Scalar(0));
+  cv::Mat trust(size, CV_32F, cv::Scalar(0));
   std::vector<uint8_t> v[3];
   for (auto& c : v) c.reserve(frames.size());
   for (int y = 0; y < size.height; ++y) {
@@ -65,6 +67,7 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
         hole[x] = 255;
         continue;
       }
+      trust.ptr<float>(y)[x] = std::min(1.0f, static_cast<float>(v[0].size()) / options.reliable_samples);
       for (int c = 0; c < 3; ++c) {  // per-channel median: robust to the person's leftovers
         auto mid = v[c].begin() + v[c].size() / 2;
         std::nth_element(v[c].begin(), mid, v[c].end());
@@ -74,8 +77,72 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
   }
   const int holes = cv::countNonZero(plate.holes);
   plate.hole_fraction = static_cast<double>(holes) / size.area();
-  if (holes > 0 && holes < size.area()) cv::inpaint(plate.bgr, plate.holes, plate.bgr, options.inpaint_radius_px, cv::INPAINT_TELEA);
+  if (holes < size.area()) plate.bgr = push_pull_fill(plate.bgr, trust);
+  plate.hole_contrast = region_contrast(plate.bgr, plate.holes);
   return plate;
+}
+
+cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight) {
+  // Level 0: the weighted image and its weights; each coarser level their area averages.
+  std::vector<cv::Mat> values{cv::Mat()}, weights{weight.clone()};
+  cv::Mat w3;
+  cv::merge(std::vector<cv::Mat>{weight, weight, weight}, w3);
+  bgr.convertTo(values[0], CV_32FC3);
+  values[0] = values[0].mul(w3);
+  while (values.back().cols > 1 || values.back().rows > 1) {
+    const cv::Size next((values.back().cols + 1) / 2, (values.back().rows + 1) / 2);
+    cv::Mat v, w;
+    cv::resize(values.back(), v, next, 0, 0, cv::INTER_AREA);
+    cv::resize(weights.back(), w, next, 0, 0, cv::INTER_AREA);
+    values.push_back(v), weights.push_back(w);
+  }
+  // The coarsest level: its mean where it has weight (a weightless image stays black).
+  const double top = weights.back().at<float>(0, 0);
+  cv::Mat estimate = top > 1e-6 ? cv::Mat(values.back() / top) : cv::Mat(values.back().size(), CV_32FC3, cv::Scalar::all(0));
+  for (int k = static_cast<int>(values.size()) - 2; k >= 0; --k) {
+    cv::Mat up;
+    cv::resize(estimate, up, values[k].size(), 0, 0, cv::INTER_LINEAR);
+    // value = a · (V / W) + (1 − a) · up with a = min(W, 1): where W is a fraction, V / W is the mean
+    // of the trusted part, V = W · mean.
+    cv::Mat w = cv::min(weights[k], 1.0), w_3, mean, safe;
+    cv::merge(std::vector<cv::Mat>{w, w, w}, w_3);
+    cv::merge(std::vector<cv::Mat>{weights[k], weights[k], weights[k]}, safe);
+    mean = values[k] / cv::max(safe, 1e-6);
+    estimate = mean.mul(w_3) + up.mul(cv::Scalar::all(1.0) - w_3);
+  }
+  // The weightless pixels relaxed towards a harmonic fill (each the mean of its 4 neighbours,
+  // Gauss-Seidel from the pyramid's estimate): it meets the pixels around them without a step,
+  // where the pyramid's coarse levels would bring in colours from further away.
+  std::vector<cv::Point> unknown;
+  for (int y = 0; y < weight.rows; ++y)
+    for (int x = 0; x < weight.cols; ++x)
+      if (weight.at<float>(y, x) <= 0) unknown.emplace_back(x, y);
+  if (unknown.size() < static_cast<size_t>(weight.total())) {
+    for (int iteration = 0; iteration < 200; ++iteration)
+      for (const cv::Point& p : unknown) {
+        cv::Vec3f sum(0, 0, 0);
+        int n = 0;
+        for (const cv::Point d : {cv::Point(1, 0), cv::Point(-1, 0), cv::Point(0, 1), cv::Point(0, -1)}) {
+          const cv::Point q = p + d;
+          if (q.x < 0 || q.y < 0 || q.x >= estimate.cols || q.y >= estimate.rows) continue;
+          sum += estimate.at<cv::Vec3f>(q), ++n;
+        }
+        estimate.at<cv::Vec3f>(p) = sum / n;
+      }
+  }
+  cv::Mat out;
+  estimate.convertTo(out, CV_8UC3);
+  return out;
+}
+
+double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px) {
+  if (cv::countNonZero(region) == 0) return 0;
+  cv::Mat grown;
+  cv::dilate(region, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring_px + 1, 2 * ring_px + 1)));
+  const cv::Mat ring = grown & ~region;
+  if (cv::countNonZero(ring) == 0) return 0;
+  const cv::Scalar a = cv::mean(bgr, region), b = cv::mean(bgr, ring);
+  return (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3;
 }
 
 CleanPlate build_aligned_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,

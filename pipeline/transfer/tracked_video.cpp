@@ -201,8 +201,9 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   fs::path plate_path, camera_path;
   std::unique_ptr<io::FileLock> lock;  // one process makes a plate; the others wait, then read it
   if (r.use_cache) {
-    // Named after the track they derive from: "<track key>.plate-<samples>.png".
-    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples);
+    // Named after the track they derive from: "<track key>.plate<version>-<samples>.png" (version 2:
+    // the push-pull fill).
+    const std::string key = pose::track_key(video, options) + ".plate2-" + std::to_string(r.plate_samples);
     const fs::path dir = io::cache_dir("tracks");
     plate_path = dir / (key + ".png"), camera_path = dir / (key + ".camera.npz");
     auto cached = [&]() -> std::optional<TrackedVideo> {
@@ -274,9 +275,11 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   }
   v.plate = plate.bgr;
   v.plate_hole_fraction = plate.hole_fraction;
+  v.plate_hole_contrast = plate.hole_contrast;
   if (plate.hole_fraction > 0.01)
     spdlog::warn("{} '{}': {:.1f} % of the background is never visible (the person covers it on every sampled "
-                 "frame); it is inpainted", r.what, video, 100 * plate.hole_fraction);
+                 "frame); it is filled from around it (it stands out by {:.1f} grey levels)", r.what, video,
+                 100 * plate.hole_fraction, plate.hole_contrast);
   if (r.use_cache) write_png(v.plate, plate_path), camera_to_npz(v.camera_motion).write(camera_path.string());
   return v;
 }

@@ -54,6 +54,7 @@ struct TrackedVideo {
   cv::Mat plate;                                              // CV_8UC3 frame size (clean_plate), in
                                                               // camera_motion's reference frame
   double plate_hole_fraction = 0;
+  double plate_hole_contrast = 0;  // how much its filled never-seen region stands out (grey levels)
   CameraMotion camera_motion;                                 // (clean_plate) hand-held or static
   bool from_cache = false;
   double seconds = 0;                                         // spent tracking (0 on a cache hit)

@@ -3,8 +3,11 @@
 // in every frame is reported as a hole and inpainted.
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/photo.hpp>
 
 #include "io/core/error.h"
 #include "io/video/video_reader.h"
@@ -45,9 +48,57 @@ TEST(CleanPlate, RemovesAMovingPersonAndInpaintsWhatIsNeverSeen) {
   const cv::Vec3b centre = plate.bgr.at<cv::Vec3b>(155, 155);
   EXPECT_LT(centre[2], 200);
   EXPECT_LT(cv::norm(cv::mean(plate.bgr(cv::Rect(150, 150, 10, 10))) - cv::mean(background(cv::Rect(140, 140, 30, 30)))), 40);
+  // A small hole on a textured floor: the fill stands out about as a diffusion inpainting's would.
+  cv::Mat telea;
+  cv::inpaint(plate.bgr, plate.holes, telea, 5, cv::INPAINT_TELEA);
+  EXPECT_LT(plate.hole_contrast, region_contrast(telea, plate.holes) + 1.0);
+  EXPECT_NEAR(plate.hole_contrast, region_contrast(plate.bgr, plate.holes), 1e-9);
   // Bad input: masks that do not match.
   masks[3] = cv::Mat::zeros(10, 10, CV_8U);
   EXPECT_THROW(build_clean_plate(frames, masks, o), Error);
+}
+
+}  // namespace
+}  // namespace reenact::pipeline
+
+namespace reenact::pipeline {
+namespace {
+
+// A person who never moves away (the aerobics woman's mask, her place in the studio covered in
+// every frame): the never-seen region is filled so that it does not show as a silhouette, and
+// pixels free on a single frame (where her shadow or blurred edge may be) no longer draw one.
+TEST(CleanPlate, APersonWhoNeverMovesLeavesNoSilhouette) {
+  io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
+  io::Frame f;
+  ASSERT_TRUE(reader.read(f));  // frame 0: nobody in the room yet
+  cv::Mat background;
+  cv::resize(f.bgr, background, cv::Size(480, 270), 0, 0, cv::INTER_AREA);
+  // A standing figure at the same place on every frame (body and head), swaying a few pixels.
+  std::vector<cv::Mat> frames, masks;
+  for (int i = 0; i < 8; ++i) {
+    cv::Mat frame = background.clone(), mask = cv::Mat::zeros(background.size(), CV_8U);
+    const int dx = (i % 3) * 3;
+    cv::rectangle(mask, cv::Rect(220 + dx, 80, 40, 150), cv::Scalar(255), cv::FILLED);
+    cv::circle(mask, cv::Point(240 + dx, 65), 15, cv::Scalar(255), cv::FILLED);
+    frame.setTo(cv::Scalar(40, 30, 200), mask);
+    frames.push_back(frame), masks.push_back(mask);
+  }
+  const CleanPlate plate = build_clean_plate(frames, masks, {});
+  ASSERT_GT(plate.hole_fraction, 0.02);
+  // The real background there, and what OpenCV's Telea inpainting (the fill before) made of it.
+  cv::Mat telea;
+  cv::inpaint(plate.bgr, plate.holes, telea, 5, cv::INPAINT_TELEA);
+  const double truth = region_contrast(background, plate.holes), before = region_contrast(telea, plate.holes);
+  std::printf("[ plate ] never-seen region vs the ring around it: %.2f grey levels (the real background there "
+              "%.2f, Telea's fill %.2f)\n", plate.hole_contrast, truth, before);
+  EXPECT_LT(plate.hole_contrast, 6.0);
+  EXPECT_LT(plate.hole_contrast, 0.6 * before);
+  // Nothing of the red figure is left anywhere.
+  cv::Mat red;
+  cv::inRange(plate.bgr, cv::Scalar(0, 0, 150), cv::Scalar(90, 90, 255), red);
+  EXPECT_EQ(cv::countNonZero(red), 0);
+  // Away from the figure the background is untouched.
+  EXPECT_EQ(cv::norm(plate.bgr(cv::Rect(0, 0, 150, 270)), background(cv::Rect(0, 0, 150, 270)), cv::NORM_INF), 0);
 }
 
 }  // namespace
