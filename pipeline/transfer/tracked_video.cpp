@@ -201,9 +201,9 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   fs::path plate_path, camera_path;
   std::unique_ptr<io::FileLock> lock;  // one process makes a plate; the others wait, then read it
   if (r.use_cache) {
-    // Named after the track they derive from: "<track key>.plate<version>-<samples>.png" (version 2:
-    // the push-pull fill).
-    const std::string key = pose::track_key(video, options) + ".plate2-" + std::to_string(r.plate_samples);
+    // Named after the track they derive from: "<track key>.plate-<samples>-<version>.png" (v2: the
+    // push-pull fill of the never-seen region).
+    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v2";
     const fs::path dir = io::cache_dir("tracks");
     plate_path = dir / (key + ".png"), camera_path = dir / (key + ".camera.npz");
     auto cached = [&]() -> std::optional<TrackedVideo> {

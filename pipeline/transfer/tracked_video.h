@@ -5,7 +5,7 @@
 // its reference frame).
 //
 // Cache: the track is pose::track_video's; the plate and camera motion are
-// `<track key>.plate-<samples>.png` and `….camera.npz` beside it, written atomically under
+// `<track key>.plate-<samples>-v2.png` and `….camera.npz` beside it, written atomically under
 // `….lock`, so one process makes them and the others wait and read them.
 //
 //   TrackingRequest r; r.clean_plate = true;
