@@ -388,7 +388,10 @@ struct RenderJob {
 
 // The target's camera motion for --json and run.json: how the output was composited and why.
 json camera_json(const CameraMotion& m, Backdrop::Mode mode) {
-  return {{"compositing", to_string(mode)}, {"static", m.is_static}, {"aligned", m.aligned},
+  int64_t bridged = 0;  // failed frames that take an alignment interpolated from their neighbours
+  for (int64_t f = 0; f < static_cast<int64_t>(m.frames.size()); ++f)
+    if (!m.frames[f].ok && alignment_at(m, f)) ++bridged;
+  return {{"compositing", to_string(mode)}, {"bridged_frames", bridged}, {"static", m.is_static}, {"aligned", m.aligned},
           {"measurable", m.measurable}, {"reference_frame", m.reference}, {"failed_frames", m.failed},
           {"max_corner_shift_px", m.max_corner_shift_px}, {"median_rms_px", m.median_rms_px},
           {"min_inlier_fraction", m.min_inlier_fraction}, {"seconds", m.seconds}, {"summary", m.summary()}};
@@ -664,6 +667,12 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
                      target.height);
   const cv::Size size = render_and_encode(job, timings, debug);
   json summary = common_summary(o, target, at, size, motions.front().poses.frames, fps_out);
+  // What of the output's background was made up rather than seen (spatial inpainting).
+  summary["target"]["camera"]["inpainted_share"] = backdrop->inpainted_share();
+  summary["target"]["camera"]["inpainted_frames"] = backdrop->inpainted_frames();
+  if (backdrop->inpainted_share() > 0)
+    spdlog::info("{:.1f} % of the output's pixels are inpainted background ({} frames without an aligned plate)",
+                 100 * backdrop->inpainted_share(), backdrop->inpainted_frames());
   if (source) {
     summary["source"] = source->info;
   } else {

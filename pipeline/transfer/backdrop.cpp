@@ -32,6 +32,32 @@ FrameAlignment nearest_good(const CameraMotion& m, int64_t f) {
 
 }  // namespace
 
+std::optional<FrameAlignment> alignment_at(const CameraMotion& m, int64_t f, int64_t max_gap) {
+  const int64_t n = static_cast<int64_t>(m.frames.size());
+  if (f < 0 || f >= n) return std::nullopt;
+  if (m.frames[f].ok) return m.frames[f];
+  int64_t before = -1, after = -1;
+  for (int64_t d = 1; d <= max_gap; ++d) {
+    if (before < 0 && f - d >= 0 && m.frames[f - d].ok) before = f - d;
+    if (after < 0 && f + d < n && m.frames[f + d].ok) after = f + d;
+  }
+  if (before < 0 && after < 0) return std::nullopt;
+  if (before < 0 || after < 0) {  // an end of the video: the nearest aligned frame
+    FrameAlignment a = m.frames[before < 0 ? after : before];
+    return a;
+  }
+  const FrameAlignment &p = m.frames[before], &q = m.frames[after];
+  const double w = static_cast<double>(f - before) / (after - before);
+  FrameAlignment a = p;
+  cv::Matx33d hp = p.to_reference * (1 / p.to_reference(2, 2)), hq = q.to_reference * (1 / q.to_reference(2, 2));
+  a.to_reference = hp * (1 - w) + hq * w;
+  a.gain = p.gain * (1 - w) + q.gain * w;
+  a.offset = p.offset * (1 - w) + q.offset * w;
+  a.rms_px = std::max(p.rms_px, q.rms_px);
+  a.ok = true;
+  return a;
+}
+
 std::string to_string(Backdrop::Mode mode) {
   switch (mode) {
     case Backdrop::Mode::kStatic: return "static";
@@ -49,9 +75,7 @@ Backdrop::Mode Backdrop::mode_for(const TrackedVideo& target) {
 }
 
 Backdrop::Backdrop(const TrackedVideo& target, int64_t at, double fps_out)
-    : target_(target), at_(at), step_(fps_out > 0 ? target.fps / fps_out : 1), mode_(mode_for(target)) {
-  if (mode_ == Mode::kInpainted) cursor_ = std::make_unique<FrameCursor>(target.video, at);
-}
+    : target_(target), at_(at), step_(fps_out > 0 ? target.fps / fps_out : 1), mode_(mode_for(target)) {}
 
 Backdrop::~Backdrop() = default;
 
@@ -63,8 +87,11 @@ int64_t Backdrop::target_frame(int64_t t) const {
 BodyKeypoints Backdrop::place(int64_t t, const BodyKeypoints& k) const {
   if (mode_ != Mode::kAligned) return k;
   // Frame at -> reference -> the output frame's target frame.
-  const cv::Matx33d h = nearest_good(target_.camera_motion, target_frame(t)).to_reference.inv() *
-                        nearest_good(target_.camera_motion, at_).to_reference;
+  auto camera = [this](int64_t f) {  // bridged, else (a frame made without a plate) the nearest
+    const std::optional<FrameAlignment> a = alignment_at(target_.camera_motion, f);
+    return a ? *a : nearest_good(target_.camera_motion, f);
+  };
+  const cv::Matx33d h = camera(target_frame(t)).to_reference.inv() * camera(at_).to_reference;
   BodyKeypoints out = k;
   for (auto& p : out.px) p = apply(h, p);
   return out;
@@ -72,14 +99,23 @@ BodyKeypoints Backdrop::place(int64_t t, const BodyKeypoints& k) const {
 
 cv::Mat Backdrop::frame(int64_t t) {
   const int64_t f = target_frame(t);
+  pixels_ += static_cast<int64_t>(target_.width) * target_.height;
   if (mode_ == Mode::kStatic) return target_.plate.clone();
-  if (mode_ == Mode::kAligned) return plate_in_frame(target_.plate, nearest_good(target_.camera_motion, f));
+  if (mode_ == Mode::kAligned)
+    if (const std::optional<FrameAlignment> a = alignment_at(target_.camera_motion, f))
+      return plate_in_frame(target_.plate, *a);
+  return inpainted_frame(f);
+}
+
+cv::Mat Backdrop::inpainted_frame(int64_t f) {
+  if (!cursor_) cursor_ = std::make_unique<FrameCursor>(target_.video, at_);
+  const cv::Mat region = inpainted_region(f);
+  inpainted_pixels_ += cv::countNonZero(region), ++inpainted_frames_;
   if (auto it = recent_.find(f); it != recent_.end()) return it->second.clone();
   cv::Mat image = cursor_->at(f).clone();
   // The tracked person's region on this frame and its neighbours (the joints jitter and lag on fast
   // motion; else the nearest tracked frame's), inpainted at 480 px (Telea's cost grows with the
   // region) and pasted back into the region only.
-  const cv::Mat region = inpainted_region(f);
   if (cv::countNonZero(region) > 0) {
     cv::Mat small, small_mask, filled, up;
     const double s = std::min(1.0, 480.0 / std::max(image.cols, image.rows));

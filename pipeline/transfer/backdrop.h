@@ -5,7 +5,10 @@
 //   aligned    hand-held target (pipeline/transfer/camera_motion.h): the plate, built in the reference
 //              frame, warped into that target frame and given its exposure; the joints through the
 //              same transforms (frame at -> reference -> that frame), so the output keeps the
-//              target's own camera shake and the person stays on the ground it stood on
+//              target's own camera shake and the person stays on the ground it stood on. A frame
+//              whose alignment failed takes one interpolated between the aligned frames around it
+//              (at most kBridgeFrames away; at the video's ends the nearest aligned one); a frame
+//              with none within reach is made as in `inpainted`, that frame alone
 //   inpainted  the frames could not be aligned: that target frame itself with its person (the
 //              tracked joints' region, dilated) inpainted; joints as they are
 //
@@ -43,15 +46,29 @@ class Backdrop {
   // Inpainted mode: the region of target frame f that is inpainted — the person's region on it and
   // its 3 neighbours each side (the joints jitter and lag on fast motion).
   cv::Mat inpainted_region(int64_t target_frame) const;
+  // Of the pixels of the frames made so far, the share filled by spatial inpainting (0 when every
+  // frame had a plate), and the frames of them made without a plate.
+  double inpainted_share() const { return pixels_ > 0 ? static_cast<double>(inpainted_pixels_) / pixels_ : 0; }
+  int64_t inpainted_frames() const { return inpainted_frames_; }
 
  private:
   const TrackedVideo& target_;
   int64_t at_;
   double step_;  // target frames per output frame
   Mode mode_;
-  std::unique_ptr<FrameCursor> cursor_;    // inpainted
+  std::unique_ptr<FrameCursor> cursor_;    // inpainted (and aligned frames without an alignment)
   std::map<int64_t, cv::Mat> recent_;      // inpainted: the last target frames made (by index)
+  int64_t pixels_ = 0, inpainted_pixels_ = 0, inpainted_frames_ = 0;
+  cv::Mat inpainted_frame(int64_t f);      // target frame f with its person inpainted
 };
+
+// Failed frames are bridged across at most this many frames (about a second).
+inline constexpr int64_t kBridgeFrames = 30;
+
+// Frame f's camera: its own alignment; for a failed frame, the transform and exposure interpolated
+// linearly between the nearest aligned frames before and after it when both are within
+// max_gap frames, else the nearest aligned one within max_gap (the video's ends); nullopt if none.
+std::optional<FrameAlignment> alignment_at(const CameraMotion& m, int64_t f, int64_t max_gap = kBridgeFrames);
 
 std::string to_string(Backdrop::Mode mode);
 

@@ -39,7 +39,8 @@ struct CameraMotionOptions {
   double max_rms_px = 2.0;        // full-resolution px: a frame whose inliers fit worse fails
   double min_inlier_fraction = 0.5;
   int min_points = 12;            // tracked background points a frame needs
-  double max_failed_fraction = 0.05;  // more failed frames than this: alignment failed for the video
+  double max_failed_fraction = 0.5;   // more failed frames than this: alignment failed for the video;
+                                      // fewer are bridged from their aligned neighbours (backdrop.h)
   void validate() const;          // Error(kConfig)
 };
 

@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 #include <random>
 
 #include <opencv2/core.hpp>
@@ -71,6 +72,30 @@ struct Shaken {
 Shaken& shaken() {
   static Shaken s;
   return s;
+}
+
+// Failed frames between aligned ones take an interpolated camera; at the video's ends the nearest
+// aligned one; beyond kBridgeFrames none (that frame alone falls back to inpainting).
+TEST(CameraMotion, FailedFramesAreBridgedFromTheirAlignedNeighbours) {
+  CameraMotion m;
+  for (int f = 0; f < 100; ++f) {
+    FrameAlignment a;
+    a.to_reference = cv::Matx33d(1, 0, f, 0, 1, -2.0 * f, 0, 0, 1);
+    a.gain = {1 + 0.01 * f, 1, 1};
+    a.ok = !(f >= 4 && f <= 6) && f < 60;  // a short failure, then the last 40 frames fail
+    m.frames.push_back(a);
+  }
+  const std::optional<FrameAlignment> mid = alignment_at(m, 5);
+  ASSERT_TRUE(mid);
+  EXPECT_NEAR(mid->to_reference(0, 2), 5, 1e-9);
+  EXPECT_NEAR(mid->to_reference(1, 2), -10, 1e-9);
+  EXPECT_NEAR(mid->gain[0], 1.05, 1e-9);
+  EXPECT_TRUE(mid->ok);
+  EXPECT_NEAR(alignment_at(m, 3)->to_reference(0, 2), 3, 1e-12);  // an aligned frame is its own
+  // Past the last aligned frame (59): its camera for kBridgeFrames frames, then none.
+  EXPECT_NEAR(alignment_at(m, 59 + kBridgeFrames)->to_reference(0, 2), 59, 1e-12);
+  EXPECT_FALSE(alignment_at(m, 60 + kBridgeFrames));
+  EXPECT_FALSE(alignment_at(m, 100));
 }
 
 TEST(CameraMotion, RecoversASyntheticShakeToWithinAPixelAtTheCornersAndSeesTheOriginalAsStatic) {

@@ -231,6 +231,29 @@ TEST(TransferCli, HandHeldTargetKeepsItsCameraInTheOutput) {
   EXPECT_LT(aligned, 0.3 * unaligned);
 }
 
+// A hand-held target whose camera cannot be measured on a third of its frames (here: black
+// frames, 3 of every 10, not the first): those frames are bridged from the aligned ones around them, the video
+// stays "aligned" (before: the whole output fell back to inpainting the person out of every frame),
+// and next to nothing of the output is spatially inpainted.
+TEST(TransferCli, AHandHeldTargetWithFailedFramesKeepsItsPlateOnEveryFrame) {
+  Clips c;
+  const std::string target = c.dir.file("handheld_gaps.mp4"), out = c.dir.file("gaps.mp4");
+  test::ffmpeg("-i " + shell_quote(test::data_file("videos/sports2d_demo5_dumbbell_lateral_raise.mp4")) +
+               " -t 2.6 -vf \"crop=w=iw*0.9:h=ih*0.9:x='(iw-ow)/2+14*sin(n*0.7)':y='(ih-oh)/2+10*sin(n*0.5+1)',"
+               "scale=-2:240,drawbox=enable='lt(mod(n+5\\,10)\\,3)':x=0:y=0:w=iw:h=ih:t=fill:c=black\" -c:v libx264 "
+               "-crf 16 " + shell_quote(target));
+  const json j = parse(c.run("transfer " + shell_quote(c.source) + " " + shell_quote(target) + " --appearance-model " +
+                             shell_quote(shipped_model()) + " --json -o " + shell_quote(out)));
+  ASSERT_FALSE(j.empty());
+  const json& cam = j["target"]["camera"];
+  EXPECT_EQ(cam["compositing"], "aligned") << cam.dump();
+  EXPECT_GT(cam["failed_frames"].get<int>(), 15) << cam.dump();
+  EXPECT_EQ(cam["bridged_frames"], cam["failed_frames"]) << cam.dump();
+  EXPECT_EQ(cam["inpainted_frames"], 0) << cam.dump();
+  EXPECT_EQ(cam["inpainted_share"].get<double>(), 0.0);
+  EXPECT_EQ(j["frames"], 78);
+}
+
 // --check-pose with --side-by-side scores the result panel alone (written to a temporary file,
 // removed after), as it scores a plain output: one run gives both.
 TEST(TransferCli, CheckPoseScoresTheResultPanelOfASideBySide) {
