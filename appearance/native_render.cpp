@@ -33,14 +33,6 @@ int native_side(const CropBox& box, const DetailOptions& options) {
 
 namespace {
 
-// Area average down to `cut` px, bilinear back up to the image's size.
-cv::Mat low_pass(const cv::Mat& image, int cut) {
-  cv::Mat small, up;
-  cv::resize(image, small, cv::Size(cut, cut), 0, 0, cv::INTER_AREA);
-  cv::resize(small, up, image.size(), 0, 0, cv::INTER_LINEAR);
-  return up;
-}
-
 cv::Mat gray_of(const cv::Mat& bgr32) {  // mean over the channels
   std::vector<cv::Mat> c;
   cv::split(bgr32, c);
@@ -81,26 +73,6 @@ PartWarpMaps aligned(const PartWarpMaps& maps, const cv::Mat& warp, const cv::Ma
 }
 
 }  // namespace
-
-cv::Mat high_band(const cv::Mat& bgr, const cv::Mat& coverage, int cut_px) {
-  cv::Mat x;
-  bgr.convertTo(x, CV_32FC3);
-  if (cut_px >= x.cols) return cv::Mat::zeros(x.size(), CV_32FC3);
-  if (coverage.empty()) return x - low_pass(x, cut_px);
-  cv::Mat c;
-  coverage.convertTo(c, CV_32F, 1.0 / 255);
-  cv::Mat c3;
-  cv::merge(std::vector<cv::Mat>{c, c, c}, c3);
-  const cv::Mat weighted = low_pass(x.mul(c3), cut_px);
-  const cv::Mat weight = low_pass(c, cut_px);
-  cv::Mat defined = weight > 1e-3f;
-  cv::Mat w3;
-  cv::merge(std::vector<cv::Mat>{weight, weight, weight}, w3);
-  cv::Mat low = weighted / cv::max(w3, 1e-3);
-  cv::Mat out = x - low;
-  out.setTo(cv::Scalar::all(0), ~defined);
-  return out;
-}
 
 RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const BodyKeypoints& pose,
                          const NativeReference* reference, const DetailOptions& options) {

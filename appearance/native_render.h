@@ -78,11 +78,6 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
 // null if there is none.
 const NativeReference* nearest_reference(const std::vector<NativeReference>& references, const BodyKeypoints& pose);
 
-// The high-frequency band of `bgr` (CV_8UC3) above a crop of cut_px, weighted by `coverage`
-// (CV_8U, empty = all): x − up(down(x · c) / down(c)), CV_32FC3; 0 where the normalised average is
-// not defined (no coverage near).
-cv::Mat high_band(const cv::Mat& bgr, const cv::Mat& coverage, int cut_px);
-
 // The alpha's stray islands removed, in place: of the connected parts of alpha >= min_alpha, only
 // those touching the body (the pose's limbs and torso, drawn `body_px` wide) are kept; every other
 // pixel of those islands is set to 0. alpha: CV_8U; pose: in its px.
