@@ -47,7 +47,7 @@ struct NativeReference {
   cv::Mat frame;          // CV_8UC3, the whole video frame
   BodyKeypoints joints;   // image px
   CropBox box;            // around joints (crop_box_for)
-  cv::Mat mask;           // CV_8U as frame, 255 = the person; empty = unknown (everywhere). The warp
+  cv::Mat mask = {};      // CV_8U as frame, 255 = the person; empty = unknown (everywhere). The warp
                           // takes only the person's pixels: a limb's radius reaching past an arm
                           // would otherwise carry the background onto the body
   double mask_px = 1;     // the mask's own pixel in frame px (a mask scaled up from 128² is coarse):

@@ -383,7 +383,7 @@ struct RenderJob {
   std::shared_ptr<Backdrop> backdrop;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;  // the detail's frames
   // --check-pose with --side-by-side: the result panel alone is also written here, for the check
-  std::string check_video;
+  std::string check_video = {};
 };
 
 // The target's camera motion for --json and run.json: how the output was composited and why.
