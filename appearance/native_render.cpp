@@ -5,6 +5,7 @@
 #include <string>
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -24,6 +25,8 @@ void DetailOptions::validate() const {
   if (!(agreement_grey > 0 && agreement_grey <= 255))
     fail("agreement_grey", fmt::format("{}", agreement_grey), "must be in (0, 255]");
   if (cut_px < 0 || (cut_px > 0 && cut_px < 8)) fail("cut_px", std::to_string(cut_px), "must be 0 or >= 8");
+  if (!(pose_near >= 0 && pose_far > pose_near))
+    fail("pose_near/pose_far", fmt::format("{}/{}", pose_near, pose_far), "must be 0 <= pose_near < pose_far");
   if (max_side_px < 16 || max_side_px > 8192) fail("max_side_px", std::to_string(max_side_px), "must be in [16, 8192]");
 }
 
@@ -81,6 +84,11 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
   cv::resize(low.alpha, out.alpha, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
   cv::resize(low.bgr, out.bgr, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
   if (!reference || options.strength <= 0 || N <= S) return out;
+  const double d = pose_distance(reference->joints, pose);
+  const double strength =
+      options.strength * std::clamp((options.pose_far - d) / (options.pose_far - options.pose_near), 0.0, 1.0);
+  spdlog::trace("native detail: reference pose {:.3f} torso lengths away, strength {:.2f}", d, strength);
+  if (strength <= 0) return out;
   const int cut = options.cut_px > 0 ? std::min(options.cut_px, N) : std::max(8, S / 2);
 
   // 1. The reference carried onto the pose at N px: the part warp in the reference crop's pixels,
@@ -140,7 +148,7 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
   cv::Mat inside = c_low > 0.99f, inside32;  // a low-resolution pixel wholly covered
   inside.convertTo(inside32, CV_32F, 1.0 / 255);
   cv::GaussianBlur(inside32, inside32, cv::Size(), 1.0);
-  g = g.mul(inside32) * options.strength;
+  g = g.mul(inside32) * strength;
   cv::Mat g_big;
   cv::resize(g, g_big, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
 
@@ -166,6 +174,13 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
     }
   }
   return out;
+}
+
+double pose_distance(const BodyKeypoints& a, const BodyKeypoints& b) {
+  const std::array<Eigen::Vector2f, 17> p = aligned_pose(a), q = aligned_pose(b);
+  double d = 0;
+  for (int k = 0; k < 17; ++k) d += (p[k] - q[k]).norm();
+  return d / 17;
 }
 
 const NativeReference* nearest_reference(const std::vector<NativeReference>& references, const BodyKeypoints& pose) {

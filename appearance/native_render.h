@@ -21,6 +21,8 @@
 //      left/right), 0 where the warp does not wholly cover a low-resolution pixel and where the
 //      render's alpha is 0; times `strength`. The network still decides the pose, the outline,
 //      and whatever the reference does not show.
+//   4. all of it fades with the reference's pose distance to the rendered pose (pose_near..pose_far):
+//      the gate sees colours, not whether a stripe or a face is turned the right way.
 // Without a reference (or strength 0) the crop is only scaled up: today's 128² render, the baseline.
 //
 // The alpha is scaled up with the crop, after clean_alpha (below) removed its stray islands.
@@ -60,6 +62,9 @@ struct DetailOptions {
   int cut_px = 0;               // resolution below which the network's band is kept; 0 = half the render's
                                 // size (the renders are softer than their pixels: docs/results/native.md)
   int max_side_px = 2048;       // native crops larger than this are made at this size (memory, time)
+  double pose_near = 0.20;      // mean joint distance (torso lengths, poses aligned at the pelvis) of the
+  double pose_far = 0.33;       // reference's pose to the rendered one: full detail up to pose_near, none
+                                // from pose_far (a frontal reference on a side view draws stripes askew)
   double colour = 1;            // also this share of the warp's coarse band (its colours) where g trusts it:
                                 // 1 = where g is 1, the warp itself (truer colours than a short fit's render)
   bool align = false;           // move the warp along the optical flow from the render to it (DIS): sharper
@@ -74,6 +79,8 @@ int native_side(const CropBox& box, const DetailOptions& options);
 // reference: null for the scaled-up render. -> N x N (native_side) crop and alpha for `box`.
 RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const BodyKeypoints& pose,
                          const NativeReference* reference, const DetailOptions& options);
+// Mean joint distance of two poses aligned at the pelvis, in torso lengths (evaluation.h aligned_pose).
+double pose_distance(const BodyKeypoints& a, const BodyKeypoints& b);
 // The reference of `references` whose pose is nearest to `pose` (evaluation.h nearest_pose), or
 // null if there is none.
 const NativeReference* nearest_reference(const std::vector<NativeReference>& references, const BodyKeypoints& pose);
