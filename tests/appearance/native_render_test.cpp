@@ -130,6 +130,14 @@ TEST(NativeRender, APerfectLowResolutionRenderGetsTheFramesDetailBack) {
   EXPECT_GT(sharpness, 0.8);
   EXPECT_LT(sharpness, 1.2);
   EXPECT_LT(mean_abs_difference(sharp.bgr, truth, region), 0.6 * mean_abs_difference(up.bgr, truth, region));
+  // A reference in a far pose (here: the same frame, its joints as if she raised both arms and
+  // stepped wide) gives no detail: the scaled-up render exactly.
+  NativeReference far = reference;
+  far.joints.px[kRWrist] = far.joints.px[kRShoulder] + Eigen::Vector2f(-40, -250);
+  far.joints.px[kLWrist] = far.joints.px[kLShoulder] + Eigen::Vector2f(40, -250);
+  far.joints.px[kRAnkle] += Eigen::Vector2f(-150, 0), far.joints.px[kLAnkle] += Eigen::Vector2f(150, 0);
+  ASSERT_GT(pose_distance(far.joints, pose), options.pose_far);
+  EXPECT_EQ(cv::norm(native_crop(low, box, pose, &far, options).bgr, up.bgr, cv::NORM_INF), 0);
   // Strength 0 is the scaled-up render exactly.
   DetailOptions off;
   off.strength = 0;
