@@ -50,6 +50,7 @@ void write_appearance_model(const AppearanceModel& m, torch::serialize::OutputAr
   a.write("trained_on", c10::IValue(videos));
   a.write("steps_trained", c10::IValue(m.steps_trained));
   a.write("gamma_kl", c10::IValue(m.gamma_kl));
+  a.write("fit_held_out_l1", c10::IValue(m.fit_held_out_l1));
   torch::serialize::OutputArchive net;
   m.net->save(net);
   a.write("net", net);
@@ -69,6 +70,7 @@ AppearanceModel read_appearance_entries(torch::serialize::InputArchive& a, const
   for (const c10::IValue& v : read_value(a, "trained_on", where).toListRef()) m.trained_on.push_back(v.toStringRef());
   m.steps_trained = read_value(a, "steps_trained", where).toInt();
   m.gamma_kl = read_value(a, "gamma_kl", where).toDouble();
+  if (c10::IValue v; a.try_read("fit_held_out_l1", v)) m.fit_held_out_l1 = v.toDouble();  // files before it lack it
   m.net = VUNet(m.options);
   try {
     torch::serialize::InputArchive net;

@@ -27,6 +27,7 @@ struct AppearanceModel {
   std::vector<std::string> trained_on;  // the videos of the training data (provenance)
   int64_t steps_trained = 0;
   double gamma_kl = 0;                  // the multiplier reached in training (logged, not needed to run)
+  double fit_held_out_l1 = -1;          // a fit's held-out L1 at its end (-1: not a fit / not measured)
   VUNet net{nullptr};
 
   static AppearanceModel create(const AppearanceOptions& options);

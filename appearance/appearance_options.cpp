@@ -106,6 +106,13 @@ void TrainingOptions::validate() const {
           "must be in [0, 0.3]");
   require(memory_format == "auto" || memory_format == "nchw" || memory_format == "channels_last",
           "training.memory_format", memory_format, "must be auto, nchw or channels_last");
+  for (const std::string& f : frozen) {
+    int k = -1;
+    if (f.rfind("decoder:", 0) == 0 && f.size() > 8 && f.find_first_not_of("0123456789", 8) == std::string::npos)
+      k = std::stoi(f.substr(8));
+    require(f == "shape" || f == "appearance" || k >= 1, "training.frozen", f,
+            "must list shape, appearance and/or decoder:K (K >= 1: the decoder's scales K and coarser)");
+  }
   require(checkpoint_every >= 1, "training.checkpoint_every", checkpoint_every, "must be >= 1");
   require(grid_every >= 0, "training.grid_every", grid_every, "must be >= 0");
   require(eval_every >= 0, "training.eval_every", eval_every, "must be >= 0");
@@ -180,6 +187,7 @@ AppearanceOptions parse_appearance_options(const std::string& yaml_text, const s
     c.read("augment_hue", t.augment_hue);
     c.read("augment_stretch", t.augment_stretch);
     c.read("memory_format", t.memory_format);
+    c.read("frozen", t.frozen);
     c.read("checkpoint_every", t.checkpoint_every);
     c.read("grid_every", t.grid_every);
     c.read("eval_every", t.eval_every);
@@ -236,6 +244,7 @@ std::string to_yaml(const AppearanceOptions& o) {
     << "augment_flip" << YAML::Value << t.augment_flip << YAML::Key << "augment_color" << YAML::Value
     << t.augment_color << YAML::Key << "augment_hue" << YAML::Value << t.augment_hue << YAML::Key << "augment_stretch"
     << YAML::Value << t.augment_stretch << YAML::Key << "memory_format" << YAML::Value << t.memory_format
+    << YAML::Key << "frozen" << YAML::Value << YAML::Flow << t.frozen
     << YAML::Key << "checkpoint_every" << YAML::Value << t.checkpoint_every << YAML::Key
     << "grid_every" << YAML::Value << t.grid_every << YAML::Key << "eval_every" << YAML::Value << t.eval_every
     << YAML::Key << "seed" << YAML::Value << t.seed << YAML::EndMap;

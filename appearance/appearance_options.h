@@ -92,6 +92,11 @@ struct TrainingOptions {
   // AVX-512 CPUs; appearance/vunet.h channels_last_for_training). Speed only: the same numbers up
   // to rounding.
   std::string memory_format = "auto";
+  // Parts whose weights stay as loaded: "shape" (the shape encoder: no backward through it at
+  // all), "appearance" (the appearance encoder; the keypoint regressor is then idle), "decoder:K"
+  // (the decoder's scales K and coarser — scale 0 is full resolution — and the latent heads).
+  // For fine-tuning: a fresh model trains everything.
+  std::vector<std::string> frozen;
   int checkpoint_every = 100;     // steps between checkpoints
   int grid_every = 250;           // steps between preview grids (0 = none)
   int eval_every = 250;           // steps between held-out L1 evaluations (0 = none)

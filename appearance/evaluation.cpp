@@ -271,7 +271,7 @@ std::vector<AppearanceScores> evaluate_appearance(const std::vector<EvaluatedMod
   spdlog::debug("eval appearance: {} person(s), {} held-out frames; max_frames_per_person {}, mask_dilation_px {}, "
                 "min_keypoint_score {}, render_batch {}", plans.size(), frames, options.max_frames_per_person,
                 options.mask_dilation_px, options.min_keypoint_score, options.render_batch);
-  Scorer scorer{data, plans, movenet, options, progress, 0, frames * static_cast<int64_t>(models.size() + 2)};
+  Scorer scorer{data, plans, movenet, options, progress, 0, frames * static_cast<int64_t>(models.size() + 2), {}};
   std::vector<AppearanceScores> rows;
   for (const EvaluatedModel& m : models) {
     Renderer renderer(m.model, options.precision);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <regex>
 #include <sstream>
 
 #include <opencv2/imgproc.hpp>
@@ -65,6 +66,27 @@ std::vector<StepRecord> parse_history(const std::string& csv) {
   return h;
 }
 
+// The plateau schedule's state (TrainerSettings::Plateau), in the checkpoint so a resumed fit
+// anneals where an uninterrupted one does.
+struct Schedule {
+  int64_t anneal_from = -1, anneal_steps = 0;
+  double best = -1;  // best held-out L1 of the checks so far
+  int since_best = 0;
+  std::string why;
+  std::string text() const {
+    std::ostringstream o;
+    o.precision(17);
+    o << anneal_from << " " << anneal_steps << " " << best << " " << since_best << " " << (why.empty() ? "-" : why);
+    return o.str();
+  }
+  void parse(const std::string& t) {
+    std::istringstream in(t);
+    in >> anneal_from >> anneal_steps >> best >> since_best;
+    std::getline(in >> std::ws, why);
+    if (why == "-") why.clear();
+  }
+};
+
 struct State {
   AppearanceModel* model;
   KeypointRegressor* regressor;
@@ -75,6 +97,7 @@ struct State {
   std::vector<StepRecord>* history;
   StepRecord* acc;   // sums since the last record, so a resumed run logs what an uninterrupted one does
   int* acc_n;
+  Schedule* schedule;
 };
 
 void save_checkpoint(const std::string& path, const State& s) {
@@ -92,6 +115,7 @@ void save_checkpoint(const std::string& path, const State& s) {
   a.write("history", c10::IValue(history_csv(*s.history)));
   a.write("accumulated", c10::IValue(csv_row(*s.acc, 17)));
   a.write("accumulated_steps", c10::IValue(static_cast<int64_t>(*s.acc_n)));
+  a.write("schedule", c10::IValue(s.schedule->text()));
   save_archive_atomically(a, path);
 }
 
@@ -128,6 +152,7 @@ void load_checkpoint(const std::string& path, const State& s) {
     const std::vector<StepRecord> acc = parse_history(csv_header() + "\n" + v.toStringRef() + "\n");
     if (acc.size() == 1) *s.acc = acc[0];
     a.read("accumulated_steps", v), *s.acc_n = static_cast<int>(v.toInt());
+    if (a.try_read("schedule", v)) s.schedule->parse(v.toStringRef());
   } catch (const c10::Error& e) {
     throw Error(ErrorCode::kModel, "'" + path + "': unreadable checkpoint: " + e.what_without_backtrace());
   }
@@ -238,6 +263,30 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   const TrainingOptions& t = o.training;
   const ObjectiveOptions& obj = o.objective;
   const bool branch = o.network.appearance_branch;
+  const auto frozen = [&](const char* part) {
+    return std::find(t.frozen.begin(), t.frozen.end(), part) != t.frozen.end();
+  };
+  // Frozen parts take no gradient: autograd then skips the backward of whatever lies below the
+  // lowest trained layer (the shape encoder, the decoder's coarse scales) entirely.
+  int frozen_from_scale = -1;  // "decoder:K": scales K and coarser, with the latent heads
+  for (const std::string& f : t.frozen)
+    if (f.rfind("decoder:", 0) == 0) frozen_from_scale = std::stoi(f.substr(8));
+  static const std::regex scale_module(R"(^(?:dec(\d+)_\d+|up(\d+))\.)"), latent_module(R"(^(?:head|dec_in)\d+\.)");
+  int64_t trained = 0, all = 0;
+  for (const auto& p : model.net->named_parameters()) {
+    const std::string& key = p.key();
+    bool off = (frozen("shape") && key.rfind("shape.", 0) == 0) ||
+               (frozen("appearance") && key.rfind("appearance.", 0) == 0);
+    std::smatch m;
+    if (frozen_from_scale >= 0 && std::regex_search(key, m, scale_module))
+      off = off || std::stoi(m[1].matched ? m[1].str() : m[2].str()) >= frozen_from_scale;
+    if (frozen_from_scale >= 0 && std::regex_search(key, latent_module)) off = true;
+    if (off) p.value().set_requires_grad(false);
+    all += p.value().numel(), trained += off ? 0 : p.value().numel();
+  }
+  if (!t.frozen.empty()) spdlog::debug("training.frozen: {} of {} weights trained", trained, all);
+  // The adversary trains against the appearance encoder: with it frozen, there is nothing to push.
+  const bool adversary = branch && obj.regressor_weight > 0 && !frozen("appearance");
   const std::vector<int> train_frames = data.indices(false);
   const bool several_people = std::any_of(train_frames.begin(), train_frames.end(), [&](int f) {
     return data.frames[f].person != data.frames[train_frames.front()].person;
@@ -261,7 +310,9 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   std::vector<StepRecord> history;
   StepRecord acc;
   int acc_n = 0;
-  const State state{&model, &regressor, &optimizer, &reg_optimizer, &step, &seconds_before, &history, &acc, &acc_n};
+  Schedule schedule;
+  const TrainerSettings::Plateau& plateau = settings.plateau;
+  const State state{&model, &regressor, &optimizer, &reg_optimizer, &step, &seconds_before, &history, &acc, &acc_n, &schedule};
   if (settings.resume) {
     load_checkpoint(settings.checkpoint, state);
     model.net->train();
@@ -299,8 +350,26 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       par.sum(m);
     };
   int64_t sitting_steps = 0;
+  // Where a step's time goes (logged at debug level with each record): batch, encode, regressor,
+  // forward+losses, backward, optimiser.
+  double phase_s[6] = {};
+  auto phase_clock = Clock::now();
+  auto phase = [&](int k) {
+    const auto now = Clock::now();
+    phase_s[k] += std::chrono::duration<double>(now - phase_clock).count();
+    phase_clock = now;
+  };
   bool stopped = false, out_of_time = false;  // out_of_time: decided by all processes at the last step
-  while (step < t.steps) {
+  // The plateau schedule's end: the anneal's last step.
+  auto annealed = [&] { return schedule.anneal_from >= 0 && step >= schedule.anneal_from + schedule.anneal_steps; };
+  auto start_anneal = [&](const char* why) {
+    const double a = plateau.anneal_fraction;
+    schedule.anneal_from = step;
+    schedule.anneal_steps = std::max<int64_t>(1, std::llround(a / (1 - a) * static_cast<double>(step)));
+    schedule.why = why;
+    spdlog::debug("plateau schedule: the anneal starts at step {} ({}), {} steps", step, why, schedule.anneal_steps);
+  };
+  while (step < t.steps && !annealed()) {
     if (par.world == 1)
       out_of_time = (settings.minutes > 0 && elapsed_s() >= settings.minutes * 60) ||
                     (settings.stop_requested && settings.stop_requested());
@@ -329,6 +398,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         a.appearance_stretch = {u(rng), u(rng)};
       }
     }
+    phase_clock = Clock::now();
     const std::vector<std::pair<int, int>> swaps =
         look_on ? draw_look_swaps(data, pairs, std::min(obj.look_pairs, t.batch), rng) : std::vector<std::pair<int, int>>{};
     // This process's swaps: the code of a local pair, the stickman of any pair's target.
@@ -340,8 +410,20 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     pairs = std::vector<std::pair<int, int>>(pairs.begin() + lo, pairs.begin() + hi);
     aug = std::vector<detail::Augment>(aug.begin() + lo, aug.begin() + hi);
     const detail::PairBatch b = make_pair_batch(data, pairs, aug, o);
-    const double lr = t.lr * (1 - (1 - t.lr_end_fraction) * double(step) / t.steps);
+    double lr = t.lr * (1 - (1 - t.lr_end_fraction) * double(step) / t.steps);
+    if (plateau.eval_every > 0) {  // held until the anneal, then linear to lr_end_fraction over it
+      if (schedule.anneal_from < 0) {
+        const double a = plateau.anneal_fraction;
+        if (step >= std::llround((1 - a) * t.steps)) start_anneal("step budget");
+        else if (settings.minutes > 0 && seconds_before + elapsed_s() >= (1 - a) * settings.minutes * 60)
+          start_anneal("time budget");
+      }
+      lr = t.lr;
+      if (schedule.anneal_from >= 0)
+        lr = t.lr * (1 - (1 - t.lr_end_fraction) * double(step - schedule.anneal_from) / schedule.anneal_steps);
+    }
     for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
+    phase(0);
 
     Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
     std::vector<torch::Tensor> eps;
@@ -353,8 +435,9 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         eps.push_back(at::randn(shape, gen).narrow(0, lo, B));
       }
     }
+    phase(1);
     // 2. the adversary's own steps, on the means as they are now
-    if (branch && obj.regressor_weight > 0) {
+    if (adversary) {
       std::vector<torch::Tensor> means;
       for (const torch::Tensor& m : q.mean) means.push_back(m.detach());
       for (int k = 0; k < obj.regressor_steps; ++k) {
@@ -365,6 +448,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
         reg_optimizer.step();
       }
     }
+    phase(2);
     // 3. the renderer
     optimizer.zero_grad();
     const std::vector<torch::Tensor> z = branch ? q.sample(eps) : q.sample(false);
@@ -403,7 +487,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       L.total = L.total + obj.look_weight * L.look;
     }
     if (branch && step >= obj.kl_start_step) L.total = L.total + model.gamma_kl * L.kl;
-    if (branch && obj.regressor_weight > 0) {
+    if (adversary) {
       // The adversary reads the appearance frame's code and is judged against that frame's own
       // pose; ψ's gradients from this term are discarded (zero_grad before its own steps).
       // −w·min(L_reg, clamp), the clamp decided on the whole batch's L_reg: while it is below the
@@ -414,9 +498,12 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       const torch::Tensor term = whole[0] < obj.regressor_clamp ? L.regressor : L.regressor.detach() * 0 + obj.regressor_clamp;
       L.total = L.total - obj.regressor_weight * term;
     }
+    phase(3);
     (L.total * share).backward();
     par.sync_gradients(model.net->parameters());
+    phase(4);
     optimizer.step();
+    phase(5);
     // The step's numbers over the whole batch (each process's share summed), and whether any
     // process has run out of time (then all stop before the next step).
     std::vector<double> numbers = {L.total.item<double>(), L.l1.item<double>(), L.perceptual.item<double>(),
@@ -440,7 +527,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     acc.loss += numbers[0], acc.l1 += numbers[1], acc.perceptual += numbers[2];
     acc.alpha += numbers[3], acc.kl += kl, acc.regressor += numbers[5], acc.look += numbers[6], ++acc_n;
     if (callbacks.progress && main_process) callbacks.progress(step, t.steps);
-    const bool last = step == t.steps;
+    const bool last = step == t.steps || annealed();
     const bool evaluate = t.eval_every > 0 && (step % t.eval_every == 0 || last);
     if (step % settings.record_every == 0 || last || evaluate) {
       StepRecord r;
@@ -448,25 +535,47 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
       r.loss = acc.loss / acc_n, r.l1 = acc.l1 / acc_n, r.perceptual = acc.perceptual / acc_n;
       r.alpha = acc.alpha / acc_n, r.kl = acc.kl / acc_n, r.regressor = acc.regressor / acc_n, r.look = acc.look / acc_n;
       if (evaluate && main_process) r.test_l1 = held_out_l1(model, data, 48);
+      spdlog::debug("steps to {}: s/step batch {:.2f}, encode {:.2f}, regressor {:.2f}, forward {:.2f}, backward {:.2f}, "
+                    "optimiser {:.2f}", step, phase_s[0] / acc_n, phase_s[1] / acc_n, phase_s[2] / acc_n,
+                    phase_s[3] / acc_n, phase_s[4] / acc_n, phase_s[5] / acc_n);
+      std::fill(std::begin(phase_s), std::end(phase_s), 0.0);
       history.push_back(r);
       acc = StepRecord{}, acc_n = 0;
       if (callbacks.record && main_process) callbacks.record(history);
+    }
+    // The plateau check (all processes decide alike: the main one's number, shared).
+    if (plateau.eval_every > 0 && schedule.anneal_from < 0 && step % plateau.eval_every == 0) {
+      std::vector<double> l1 = {main_process ? held_out_l1(model, data, plateau.frames) : 0.0};
+      if (par.world > 1) par.sum(l1);
+      if (l1[0] >= 0) {  // -1: no held-out frames, nothing to judge by (the budgets end the fit)
+        if (schedule.best < 0 || l1[0] < schedule.best * (1 - plateau.min_gain))
+          schedule.best = l1[0], schedule.since_best = 0;
+        else
+          ++schedule.since_best;
+        if (callbacks.held_out && main_process) callbacks.held_out(step, l1[0]);
+        if (schedule.since_best >= plateau.patience) start_anneal("plateau");
+      }
     }
     if (callbacks.grid && main_process && t.grid_every > 0 && (step % t.grid_every == 0 || last))
       callbacks.grid(step, preview_grid(model, preview_batch));
     if (!settings.checkpoint.empty() && main_process && (step % t.checkpoint_every == 0)) {
       double s = seconds_before + elapsed_s();
-      const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n};
+      const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n, &schedule};
       save_checkpoint(settings.checkpoint, now);
     }
   }
   if (stopped && !settings.checkpoint.empty() && main_process) {
     double s = seconds_before + elapsed_s();
-    const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n};
+    const State now{&model, &regressor, &optimizer, &reg_optimizer, &step, &s, &history, &acc, &acc_n, &schedule};
     save_checkpoint(settings.checkpoint, now);
   }
   model.eval();
-  TrainResult result{std::move(model), step >= t.steps, std::move(history)};
+  TrainResult result;
+  result.model = std::move(model);
+  result.complete = step >= t.steps || annealed();
+  result.history = std::move(history);
+  result.anneal_from = schedule.anneal_from;
+  result.anneal_why = schedule.why;
   return result;
 }
 

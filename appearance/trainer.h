@@ -57,18 +57,35 @@ struct TrainerSettings {
   int record_every = 25;     // steps per StepRecord
   training::DataParallel parallel;  // one process unless launched as several (training/distributed.h)
   std::function<bool()> stop_requested;  // polled before every step (Ctrl-C): stop, checkpoint kept
+  // A fit of unknown length (reenact transfer --fit-appearance auto); off while eval_every is 0,
+  // when the lr decays linearly over training.steps. On: the lr stays at training.lr until the
+  // held-out L1 (every eval_every steps, on `frames` crops) has gone `patience` checks without
+  // beating its best by min_gain (relative), or until 1 − anneal_fraction of the step or time
+  // budget (training.steps, `minutes`) is spent; then it decays linearly to lr_end_fraction over
+  // anneal_fraction of the whole fit (anneal_fraction / (1 − anneal_fraction) × the steps so far),
+  // and the training ends, complete.
+  struct Plateau {
+    int eval_every = 0;
+    int frames = 24;
+    int patience = 2;
+    double min_gain = 0.01;
+    double anneal_fraction = 0.25;
+  } plateau;
 };
 
 struct TrainerCallbacks {
   std::function<void(int64_t step, int64_t total)> progress;
   std::function<void(const std::vector<StepRecord>& history)> record;
   std::function<void(int64_t step, const cv::Mat& grid)> grid;  // appearance | stickman | (part warp) | output | truth
+  std::function<void(int64_t step, double held_out_l1)> held_out;  // each plateau check's number
 };
 
 struct TrainResult {
   AppearanceModel model;
-  bool complete = false;     // all training.steps done (else: budget or stop_after ended it)
+  bool complete = false;     // all training.steps done, or a plateau's anneal (else: budget or stop_after ended it)
   std::vector<StepRecord> history;
+  int64_t anneal_from = -1;  // with settings.plateau: the step the anneal began at (-1: none)
+  std::string anneal_why;    // "plateau", "step budget" or "time budget"
 };
 
 // `model` is fresh (AppearanceModel::create) or pre-trained (--init: fine-tuning, the options of

@@ -2,8 +2,8 @@
 # End-to-end `reenact transfer` on a 10 s 1280x720 source (the dumbbell clip) and a 10 s 1280x720
 # target (the side-view walk), on the machine's cores (REENACT_THREADS, default all), printing a
 # table: seconds per stage, as a multiple of the video's duration, and peak RSS (GNU time).
-#   1. fit      no appearance model given: the shipped model fine-tuned on the target for
-#               FIT_MIN minutes (default 10, the command's default), pose tracks cold
+#   1. fit      no appearance model given: the shipped model fine-tuned on the target with
+#               --fit-appearance $FIT (default auto, the command's default; or minutes), pose tracks cold
 #   2. cold     pose tracks recomputed, the appearance model from the cache (what a user's
 #               second target video costs once its model exists; "with a cached appearance model")
 #   3. warm     everything cached but rendering and encoding
@@ -12,7 +12,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${REENACT_BUILD_DIR:-$root/build}
 work=${1:-$root/bench-transfer}
-fit_min=${FIT_MIN:-10}
+fit=${FIT:-${FIT_MIN:-auto}}  # FIT_MIN: the old name
 threads=${REENACT_THREADS:-0}
 V=$root/../shared/data/videos
 mkdir -p "$work"
@@ -29,7 +29,7 @@ run() {  # NAME ARGS...: one timed transfer; its JSON summary and GNU time's rep
 # REUSE_FIT=1: keep an earlier fit run (its cached model and numbers) and time only cold and warm.
 if [ "${REUSE_FIT:-0}" != 1 ] || [ ! -s "$work/fit.json" ]; then
   rm -rf "$work/cache"
-  run fit --fit-appearance "$fit_min"
+  run fit --fit-appearance "$fit"
 fi
 rm -rf "$work/cache/reenact/tracks"
 run cold
@@ -48,7 +48,9 @@ stages = ["source_pose", "target_pose", "behavior", "appearance", "render_encode
 details = ["render_network", "composite", "encode"]
 dur = rows[0][1]["duration_s"]
 print(f"output: {rows[0][1]['frames']} frames, {rows[0][1]['width']}x{rows[0][1]['height']}, {dur:.2f} s; "
-      f"appearance fit: {rows[0][1]['appearance'].get('steps')} steps")
+      f"appearance fit: {rows[0][1]['appearance'].get('steps')} steps, held-out L1 "
+      f"{rows[0][1]['appearance'].get('held_out_l1', float('nan')):.4f}, "
+      f"{'stopped early' if rows[0][1]['appearance'].get('stopped_early') else 'to its budget'}")
 print("| run | " + " | ".join(stages) + " | x real time | peak RSS | render: network / composite / encode |")
 print("|---" * (len(stages) + 4) + "|")
 for name, j, rss in rows:

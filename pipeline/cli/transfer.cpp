@@ -56,7 +56,9 @@ struct ReenactCliOptions {
   std::string appearance_model, base_appearance_model, pose_model = "full", pose_config, models_dir;
   std::string precision = "auto";  // the renderer's decoder arithmetic
   std::string root = "scene";      // where the body goes (pipeline/transfer/placement.h)
-  double fit_minutes = 10, fps = 0;
+  std::string fit = "auto";         // --fit-appearance: auto (until the held-out L1 stops improving) or minutes
+  std::string fit_config;          // how the fit trains ("" = configs/appearance/fit.yaml)
+  double fps = 0;
   double detail = 1;               // the reference frame's detail at the person's size (appearance/native_render.h)
   int crf = 18, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
@@ -175,7 +177,10 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
     r.track = &target.pose;
     r.base_model = o.base_appearance_model.empty() ? appearance::default_appearance_model_path() : o.base_appearance_model;
     r.models_dir = o.models_dir;
-    r.minutes = o.fit_minutes;
+    const FitBudget budget = parse_fit_budget(o.fit);
+    r.minutes = budget.minutes;
+    r.until_plateau = budget.until_plateau;
+    r.config = o.fit_config;
     r.use_cache = !o.no_cache;
     std::unique_ptr<ProgressBar> bar;
     FitCallbacks cb;
@@ -192,6 +197,9 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
       last = step;
       bar->update(step);
     };
+    cb.held_out = [&](int64_t, double l1) {
+      if (bar) bar->set_note(fmt::format("held-out L1 {:.4f}", l1));
+    };
     double said_at = 0;
     cb.waiting = [&](const std::string& holder, double seconds) {  // another process fits this person
       if (seconds - said_at < 30) return;
@@ -202,7 +210,9 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
     if (bar) bar->finish();
     info = {{"model", f.path.empty() ? r.base_model + " (fine-tuned, not cached)" : f.path}, {"fitted", true},
             {"base_model", r.base_model}, {"from_cache", f.from_cache}, {"fit", f.how}, {"steps", f.steps},
-            {"fit_minutes", o.fit_minutes}};
+            {"fit_appearance", o.fit}, {"fit_minutes", r.minutes}, {"fit_s", std::round(f.seconds * 10) / 10},
+            {"stopped_early", f.stopped_early}};
+    if (f.anneal_from >= 0) info["anneal_from_step"] = f.anneal_from;
     if (f.how == "waited") info["waited_s"] = f.waited_seconds, info["fitted_by"] = f.waited_for;
     if (f.held_out_l1 >= 0) info["held_out_l1"] = f.held_out_l1;
     model = std::make_shared<appearance::AppearanceModel>(std::move(f.model));
@@ -544,7 +554,7 @@ void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary
   if (debug) {
     json run = summary;
     run["settings"] = {{"pose_model", o.pose_model}, {"pose_config", o.pose_config}, {"crf", o.crf},
-                       {"fit_minutes", o.fit_minutes}, {"no_cache", o.no_cache}, {"side_by_side", o.side_by_side}};
+                       {"fit_appearance", o.fit}, {"no_cache", o.no_cache}, {"side_by_side", o.side_by_side}};
     run["versions"] = {{"reenact", "0.1.0"}, {"blas", loaded_blas()}};
     debug->finish(run);
     spdlog::info("debug frames and viewer: '{}'", (fs::path(o.debug) / "index.html").string());
@@ -624,6 +634,8 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   std::shared_ptr<appearance::AppearanceModel> appearance_model;  // a bad file fails before minutes of work
   if (!o.appearance_model.empty())
     appearance_model = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.appearance_model));
+  else
+    load_fit_options(o.fit_config.empty() ? default_fit_config_path() : o.fit_config);  // a bad one fails now too
   std::optional<DebugWriter> debug;
   if (!o.debug.empty()) debug.emplace(o.debug);
   audio_file(o);
@@ -702,10 +714,22 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_option("--behavior-model", o.behavior_model, "Behavior model (default: the shipped models/behavior/cmu.pt, or $REENACT_BEHAVIOR_MODEL)");
   c->add_option("--appearance-model", o.appearance_model, "Appearance model of the target person (.pt); default: the "
                                                           "shipped model fine-tuned on the target (--fit-appearance)");
-  c->add_option("--fit-appearance", o.fit_minutes, "Minutes of fine-tuning the shipped appearance model on the target "
-                                                    "when no --appearance-model is given (cached per target)")
+  c->add_option("--fit-appearance", o.fit, "Fine-tuning of the shipped appearance model on the target when no "
+                                           "--appearance-model is given (cached per target): auto (until its held-out "
+                                           "L1 stops improving, at most configs/appearance/fit.yaml's ceiling) or "
+                                           "minutes")
       ->capture_default_str()
-      ->check(CLI::Range(0.1, 600.0));
+      ->check([](const std::string& v) {
+        try {
+          parse_fit_budget(v);
+          return std::string();
+        } catch (const Error& e) {
+          return std::string(e.what());
+        }
+      });
+  c->add_option("--fit-config", o.fit_config, "How the fit trains: frozen parts, lr, the auto ceiling and plateau "
+                                             "(YAML; default configs/appearance/fit.yaml)")
+      ->check(CLI::ExistingFile);
   c->add_option("--base-appearance-model", o.base_appearance_model, "Model the fine-tuning starts from (default: the "
                                                                     "shipped one)");
   c->add_flag("--no-cache", o.no_cache, "Neither read nor write the cache ($XDG_CACHE_HOME/reenact)");

@@ -52,6 +52,7 @@ void ProgressBar::update(int64_t done) {
 void ProgressBar::draw() {
   const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
   std::string line = format_progress(label_, done_, total_, elapsed);
+  if (!note_.empty()) line += "  " + note_;
   std::fprintf(stderr, "\r%s\x1b[K", line.c_str());  // \x1b[K clears what a longer line left
   std::fflush(stderr);
 }

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdint>
 #include <string>
+#include <utility>
 
 namespace reenact::pipeline {
 
@@ -31,11 +32,12 @@ class ProgressBar {
 
   void update(int64_t done);
   void set_total(int64_t total) { total_ = total; }
+  void set_note(std::string note) { note_ = std::move(note); }  // shown after the bar (e.g. a loss)
   void finish();  // final redraw and newline
 
  private:
   void draw();
-  std::string label_;
+  std::string label_, note_;
   int64_t total_;
   int64_t done_ = 0;
   bool enabled_;

@@ -11,6 +11,8 @@
 #include "appearance/person_dataset.h"
 #include "appearance/trainer.h"
 #include "io/cache.h"
+#include "io/config_reader.h"
+#include "io/data_dir.h"
 #include "io/core/error.h"
 #include "io/file_lock.h"
 #include "pipeline/process/interrupt.h"
@@ -19,6 +21,69 @@
 namespace reenact::pipeline {
 
 namespace fs = std::filesystem;
+
+
+void FitOptions::validate(const std::string& where) const {
+  auto require = [&](bool ok, const std::string& field, const std::string& what) {
+    if (!ok) throw Error(ErrorCode::kConfig, where + "." + field + ": " + what);
+  };
+  appearance::TrainingOptions t;
+  t.frozen = frozen;
+  t.augment_color = augment_color;
+  try {
+    t.validate();
+  } catch (const Error& e) {
+    throw Error(ErrorCode::kConfig, where + ": " + e.what());
+  }
+  require(lr > 0 && lr < 1, "lr", "must be in (0, 1)");
+  require(seconds_per_step > 0, "seconds_per_step", "must be > 0");
+  require(auto_minutes >= 0.1 && auto_minutes <= 600, "auto.ceiling_minutes", "must be in [0.1, 600]");
+  require(check_every >= 1, "auto.check_every", "must be >= 1");
+  require(check_frames >= 1, "auto.check_frames", "must be >= 1");
+  require(patience >= 1, "auto.patience", "must be >= 1");
+  require(min_gain >= 0 && min_gain < 1, "auto.min_gain", "must be in [0, 1)");
+  require(anneal_fraction > 0 && anneal_fraction < 1, "auto.anneal_fraction", "must be in (0, 1)");
+}
+
+FitOptions load_fit_options(const std::string& path) {
+  const YAML::Node root = io::load_yaml_file(path);
+  FitOptions o;
+  io::ConfigReader in(root, path);
+  in.read("frozen", o.frozen);
+  in.read("lr", o.lr);
+  in.read("augment_flip", o.augment_flip);
+  in.read("augment_color", o.augment_color);
+  in.read("seconds_per_step", o.seconds_per_step);
+  if (const YAML::Node a = in.child("auto")) {
+    io::ConfigReader c(a, path + ":auto");
+    c.read("ceiling_minutes", o.auto_minutes);
+    c.read("check_every", o.check_every);
+    c.read("check_frames", o.check_frames);
+    c.read("patience", o.patience);
+    c.read("min_gain", o.min_gain);
+    c.read("anneal_fraction", o.anneal_fraction);
+    c.reject_unknown();
+  }
+  in.reject_unknown();
+  o.validate(path);
+  return o;
+}
+
+std::string default_fit_config_path() { return io::data_path("configs/appearance/fit.yaml"); }
+
+FitBudget parse_fit_budget(const std::string& text) {
+  if (text == "auto") return {};
+  size_t used = 0;
+  double minutes = 0;
+  try {
+    minutes = std::stod(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used == 0 || used != text.size() || !(minutes >= 0.1 && minutes <= 600))
+    throw Error(ErrorCode::kUsage, "--fit-appearance " + text + ": give auto or minutes in [0.1, 600]");
+  return {minutes, false};
+}
 
 appearance::PersonDataset fit_dataset(const pose::VideoTrack& track, int crop_size,
                                       const std::function<void(int64_t done, int64_t total)>& progress) {
@@ -40,9 +105,13 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   const pose::VideoTrack& track = *r.track;
   const std::string& video = track.video;
   appearance::AppearanceModel model = appearance::load_appearance_model(r.base_model);
+  const std::string config = r.config.empty() ? default_fit_config_path() : r.config;
+  const FitOptions fit = load_fit_options(config);
+  const double minutes = r.until_plateau && r.minutes <= 0 ? fit.auto_minutes : r.minutes;
   // The crops follow the track, so its key (the video's content and the pose settings) is in the model's.
   const std::string key = io::text_hash((track.key.empty() ? io::file_hash(video) : track.key) + "|" +
-                                        io::file_hash(r.base_model) + "|fit-2|" + std::to_string(r.minutes));
+                                        io::file_hash(r.base_model) + "|fit-3|" + io::file_hash(config) + "|" +
+                                        std::to_string(minutes) + (r.until_plateau ? "|auto" : ""));
   // The finished model of this key, if one is in the cache.
   auto from_cache = [&](const char* how) {
     // open(), not stat(): on NFS an open revalidates what another machine wrote (close-to-open).
@@ -52,6 +121,7 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
       out.from_cache = true;
       out.how = how;
       out.steps = out.model.steps_trained;
+      out.held_out_l1 = out.model.fit_held_out_l1;
       spdlog::info("appearance model of '{}' from the cache ({}{})", video, out.path,
                    out.how == std::string("waited") ? ", fitted by " + out.waited_for : "");
       return true;
@@ -85,23 +155,37 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   const appearance::PersonDataset data = fit_dataset(track, model.resolution(), cb.dataset);
 
   appearance::TrainingOptions& t = model.options.training;
-  t.steps = std::max(10, static_cast<int>(std::lround(r.minutes * 60 / r.seconds_per_step)));
-  t.eval_every = t.steps;  // once, at the end: the fit's held-out L1
+  // auto: a ceiling of steps the time ceiling ends first (as fast a step as this machine takes).
+  t.steps = std::max(10, static_cast<int>(std::lround(minutes * 60 / (r.until_plateau ? 0.25 : fit.seconds_per_step))));
+  t.frozen = fit.frozen;
+  t.lr = fit.lr;
+  t.augment_flip = fit.augment_flip;
+  t.augment_color = fit.augment_color;
+  t.eval_every = t.steps;  // once, at the end: the fit's held-out L1 (or the plateau's last)
   t.grid_every = 0;
   t.checkpoint_every = std::max(10, std::min(t.checkpoint_every, t.steps / 4));
   model.gamma_kl = model.options.objective.gamma_kl_init;
   model.trained_on = {fs::path(video).filename().string()};
   model.options.validate();
-  spdlog::info("fitting the appearance model to '{}': {} crops, up to {} steps / {:.1f} min from '{}'", video,
-               data.indices(false).size(), t.steps, r.minutes, r.base_model);
+  spdlog::info("fitting the appearance model to '{}': {} crops, {} {:.1f} min from '{}'", video,
+               data.indices(false).size(), r.until_plateau ? "until the held-out L1 stops improving, at most" : "for",
+               minutes, r.base_model);
   appearance::TrainerSettings s;
-  s.minutes = r.minutes;
+  s.minutes = minutes;
   s.models_dir = r.models_dir.empty() ? pose::default_models_dir() : r.models_dir;
   if (r.use_cache) {
     s.checkpoint = out.path + ".ckpt";
     s.resume = fs::exists(s.checkpoint);
   }
+  if (r.until_plateau) {
+    s.plateau.eval_every = fit.check_every;
+    s.plateau.frames = fit.check_frames;
+    s.plateau.patience = fit.patience;
+    s.plateau.min_gain = fit.min_gain;
+    s.plateau.anneal_fraction = fit.anneal_fraction;
+  }
   appearance::TrainerCallbacks tc;
+  tc.held_out = cb.held_out;
   tc.progress = [&cb](int64_t step, int64_t total) {
     throw_if_interrupted();
     if (cb.train) cb.train(step, total);
@@ -114,7 +198,10 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
     }
   out.model = std::move(result.model);
   out.steps = out.model.steps_trained;
+  out.anneal_from = result.anneal_from;
+  out.stopped_early = result.anneal_why == "plateau";
   if (out.held_out_l1 < 0) out.held_out_l1 = appearance::held_out_l1(out.model, data, 20);  // the budget ended it
+  out.model.fit_held_out_l1 = out.held_out_l1;  // kept in the file: a cached fit reports it too
   if (r.use_cache) {
     appearance::save_appearance_model(out.model, out.path);
     std::error_code ec;

@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 #include <torch/torch.h>
 
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <functional>
 
@@ -27,6 +30,7 @@ namespace reenact::appearance {
 namespace {
 
 using namespace reenact::h36m;
+namespace fs = std::filesystem;
 
 // A person standing in a T-pose, facing the camera (their right on the image's left), in a 128 px crop.
 BodyKeypoints t_pose() {
@@ -491,6 +495,72 @@ TEST(PerceptualLoss, BlazePoseFeaturesAreDifferentiableAndSeeDifferences) {
   loss.backward();
   ASSERT_TRUE(blurred.grad().defined());
   EXPECT_GT(blurred.grad().abs().sum().item<double>(), 0);
+}
+
+// The plateau schedule (transfer --fit-appearance auto): a gain no check can reach makes the second
+// check a plateau, the lr is held until then and annealed over a/(1-a) of the steps so far, and the
+// run ends complete, long before training.steps. Killed mid-anneal and resumed, it ends as the
+// uninterrupted run does: same steps, same weights. Frozen parts keep their weights.
+TEST(Trainer, APlateauStartsTheAnnealAndAResumedFitAnnealsWhereTheWholeOneDid) {
+  AppearanceOptions o = tiny_options();
+  o.training.batch = 4, o.training.steps = 400, o.training.eval_every = 0, o.training.grid_every = 0;
+  o.training.lr = 1e-3, o.training.lr_end_fraction = 0.1;
+  o.training.frozen = {"shape", "appearance", "decoder:2"};
+  o.validate();
+  PersonDataset d = two_people();
+  for (PersonFrame& f : d.frames) f.held_out = f.frame == 3;
+  TrainerSettings s;
+  s.record_every = 1;
+  s.plateau.eval_every = 4, s.plateau.frames = 2, s.plateau.patience = 1, s.plateau.min_gain = 0.99;
+  s.plateau.anneal_fraction = 0.25;
+  std::vector<int64_t> checks;
+  TrainerCallbacks cb;
+  cb.held_out = [&](int64_t step, double l1) {
+    EXPECT_GT(l1, 0);
+    checks.push_back(step);
+  };
+  torch::manual_seed(0);
+  const AppearanceModel start = AppearanceModel::create(o);
+  auto copy = [&] {
+    AppearanceModel m = AppearanceModel::create(o);
+    torch::NoGradGuard g;
+    for (size_t k = 0; k < m.net->parameters().size(); ++k) m.net->parameters()[k].copy_(start.net->parameters()[k]);
+    return m;
+  };
+  const TrainResult whole = train_appearance(copy(), d, s, cb);
+  EXPECT_EQ(checks, (std::vector<int64_t>{4, 8}));  // the anneal has begun at the second: no more checks
+  EXPECT_TRUE(whole.complete);
+  EXPECT_EQ(whole.anneal_why, "plateau");
+  EXPECT_EQ(whole.anneal_from, 8);
+  EXPECT_EQ(whole.model.steps_trained, 8 + 3);  // 0.25 / 0.75 × 8, rounded
+  ASSERT_EQ(whole.history.size(), 11u);
+  EXPECT_DOUBLE_EQ(whole.history[7].lr, 1e-3);    // step 8: held
+  EXPECT_DOUBLE_EQ(whole.history[8].lr, 1e-3);    // step 9: the anneal's first
+  EXPECT_NEAR(whole.history[10].lr, 1e-3 * (1 - 0.9 * 2 / 3.0), 1e-12);
+  // Frozen: the shape encoder and the coarse decoder as they started; the full-resolution decoder trained.
+  auto same = [&](const std::string& name) {
+    return torch::equal(whole.model.net->named_parameters()[name], start.net->named_parameters()[name]);
+  };
+  EXPECT_TRUE(same("shape.stem.weight"));
+  EXPECT_TRUE(same("appearance.stem.weight"));
+  EXPECT_TRUE(same("dec2_0.conv1.weight"));
+  EXPECT_FALSE(same("dec0_0.conv1.weight"));
+  EXPECT_FALSE(same("out.weight"));
+
+  const std::string ckpt = (fs::temp_directory_path() / ("plateau_" + std::to_string(::getpid()) + ".ckpt")).string();
+  s.checkpoint = ckpt;
+  s.stop_after = 9;  // one step into the anneal
+  checks.clear();
+  const TrainResult first = train_appearance(copy(), d, s, cb);
+  EXPECT_FALSE(first.complete);
+  s.stop_after = 0, s.resume = true;
+  const TrainResult resumed = train_appearance(copy(), d, s, cb);
+  fs::remove(ckpt);
+  EXPECT_TRUE(resumed.complete);
+  EXPECT_EQ(resumed.model.steps_trained, whole.model.steps_trained);
+  EXPECT_EQ(resumed.anneal_from, 8);
+  for (const auto& p : whole.model.net->named_parameters())
+    EXPECT_TRUE(torch::allclose(p.value(), resumed.model.net->named_parameters()[p.key()], 1e-6, 1e-7)) << p.key();
 }
 
 }  // namespace

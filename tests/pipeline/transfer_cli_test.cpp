@@ -319,6 +319,39 @@ TEST(TransferCli, FittedAppearanceModelIsCachedByTheTargetsContent) {
   EXPECT_EQ(second["appearance"]["steps"], first["appearance"]["steps"]);
   // The fit (a person dataset of the target and the training) is skipped.
   EXPECT_LT(2 * second["seconds"]["appearance"].get<double>(), first["seconds"]["appearance"].get<double>());
+
+  // auto: a fit config whose plateau comes at the second check (a gain no check reaches) stops
+  // there after its anneal, long before the ceiling, and says so.
+  const std::string config = c.dir.file("fit.yaml");
+  std::ofstream(config) << "frozen: [shape]\nlr: 1.0e-3\nauto:\n  ceiling_minutes: 2\n  check_every: 2\n"
+                           "  check_frames: 2\n  patience: 1\n  min_gain: 0.99\n  anneal_fraction: 0.25\n";
+  const std::string auto_args = "transfer " + shell_quote(c.source) + " " + shell_quote(c.target) +
+                                " --fit-appearance auto --fit-config " + shell_quote(config) +
+                                " --base-appearance-model " + shell_quote(tiny) + " --json -o " +
+                                shell_quote(c.dir.file("auto.mp4"));
+  const json fit = parse(c.run(auto_args));
+  ASSERT_FALSE(fit.empty());
+  EXPECT_EQ(fit["appearance"]["fit_appearance"], "auto");
+  EXPECT_TRUE(fit["appearance"]["stopped_early"].get<bool>()) << fit["appearance"].dump();
+  EXPECT_EQ(fit["appearance"]["anneal_from_step"], 4);
+  EXPECT_EQ(fit["appearance"]["steps"], 4 + 1);
+  EXPECT_GT(fit["appearance"]["held_out_l1"].get<double>(), 0);
+  EXPECT_LT(fit["appearance"]["fit_s"].get<double>(), 60);
+  // Cached: the held-out L1 comes back with the model.
+  const json again = parse(c.run(auto_args));
+  EXPECT_TRUE(again["appearance"]["from_cache"].get<bool>());
+  EXPECT_EQ(again["appearance"]["held_out_l1"], fit["appearance"]["held_out_l1"]);
+
+  // Bad budgets and configs: usage (2) naming the choices, config (4) naming the field.
+  auto r = c.run("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) + " --fit-appearance soon -o " +
+                 shell_quote(c.dir.file("x.mp4")));
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  EXPECT_NE(r.err.find("auto or minutes"), std::string::npos) << r.err;
+  std::ofstream(config) << "frozen: [head]\n";
+  r = c.run(auto_args);
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  EXPECT_NE(r.err.find("frozen"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(c.dir.file("x.mp4")));
 }
 
 TEST(TransferCli, BadInputsFailClearlyAndLeaveNothing) {
