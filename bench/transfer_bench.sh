@@ -8,6 +8,7 @@
 #               second target video costs once its model exists; "with a cached appearance model")
 #   3. warm     everything cached but rendering and encoding
 #   bench/transfer_bench.sh [WORKDIR]      (default: bench-transfer/, kept for inspection)
+#   FIT=10 FIT_CONFIG=configs/appearance/fit_whole.yaml: the fit before #33 (whole network, 240 steps)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 build=${REENACT_BUILD_DIR:-$root/build}
@@ -29,7 +30,7 @@ run() {  # NAME ARGS...: one timed transfer; its JSON summary and GNU time's rep
 # REUSE_FIT=1: keep an earlier fit run (its cached model and numbers) and time only cold and warm.
 if [ "${REUSE_FIT:-0}" != 1 ] || [ ! -s "$work/fit.json" ]; then
   rm -rf "$work/cache"
-  run fit --fit-appearance "$fit"
+  run fit --fit-appearance "$fit" ${FIT_CONFIG:+--fit-config "$FIT_CONFIG"}
 fi
 rm -rf "$work/cache/reenact/tracks"
 run cold

@@ -1,6 +1,5 @@
 #include "pipeline/process/process_settings.h"
 
-#include <ATen/Context.h>
 #include <ATen/Parallel.h>
 #include <ATen/Version.h>
 #include <dlfcn.h>
@@ -60,7 +59,6 @@ int apply_process_settings(int threads) {
   // And the bigger ones too: a 256² conv-net step's activations are above any threshold and were
   // page-faulted in afresh every step (bench/appearance_bench: 39 s -> 9.4 s per step, peak RSS +25 %).
   mallopt(M_MMAP_MAX, 0);
-  if (const char* e = std::getenv("REENACT_FLUSH_DENORMAL"); e && *e == '1') at::globalContext().setFlushDenormal(true);
   if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   at::set_num_threads(threads);  // torch's default here is 1
   cv::setNumThreads(threads);

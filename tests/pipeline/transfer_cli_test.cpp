@@ -20,8 +20,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include "appearance/person_crop.h"
+#include "io/core/error.h"
 #include "io/npz.h"
 #include "io/video/video_reader.h"
+#include "pipeline/transfer/appearance_fit.h"
 #include "tests/pipeline/transfer_clips.h"
 #include "tests/support/test_support.h"
 
@@ -352,6 +354,23 @@ TEST(TransferCli, FittedAppearanceModelIsCachedByTheTargetsContent) {
   EXPECT_EQ(r.exit_code, 4) << r.err;
   EXPECT_NE(r.err.find("frozen"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(c.dir.file("x.mp4")));
+}
+
+// The shipped fit configs load as documented, and --fit-appearance takes auto or minutes only.
+TEST(AppearanceFit, TheShippedFitConfigsLoadAndBudgetsParse) {
+  const std::string dir = std::string(REENACT_SOURCE_DIR) + "/configs/appearance/";
+  const pipeline::FitOptions fit = pipeline::load_fit_options(dir + "fit.yaml");
+  EXPECT_EQ(fit.frozen, (std::vector<std::string>{"shape", "appearance"}));
+  EXPECT_FALSE(fit.augment_flip);
+  EXPECT_DOUBLE_EQ(fit.auto_minutes, 2);
+  const pipeline::FitOptions whole = pipeline::load_fit_options(dir + "fit_whole.yaml");
+  EXPECT_TRUE(whole.frozen.empty());
+  EXPECT_DOUBLE_EQ(whole.lr, 5e-4);
+  EXPECT_TRUE(whole.augment_flip);
+  EXPECT_TRUE(pipeline::parse_fit_budget("auto").until_plateau);
+  EXPECT_DOUBLE_EQ(pipeline::parse_fit_budget("10").minutes, 10);
+  EXPECT_FALSE(pipeline::parse_fit_budget("0.5").until_plateau);
+  for (const char* bad : {"0.05", "10min", "", "fast", "700"}) EXPECT_THROW(pipeline::parse_fit_budget(bad), Error) << bad;
 }
 
 TEST(TransferCli, BadInputsFailClearlyAndLeaveNothing) {
