@@ -14,6 +14,8 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 build=${REENACT_BUILD_DIR:-$root/build}
 work=${1:-$root/bench-transfer}
 fit=${FIT:-${FIT_MIN:-auto}}  # FIT_MIN: the old name
+fit_args=(--fit-appearance "$fit")
+[ -n "${FIT_CONFIG:-}" ] && fit_args+=(--fit-config "$FIT_CONFIG")
 threads=${REENACT_THREADS:-0}
 V=$root/../shared/data/videos
 mkdir -p "$work"
@@ -30,11 +32,11 @@ run() {  # NAME ARGS...: one timed transfer; its JSON summary and GNU time's rep
 # REUSE_FIT=1: keep an earlier fit run (its cached model and numbers) and time only cold and warm.
 if [ "${REUSE_FIT:-0}" != 1 ] || [ ! -s "$work/fit.json" ]; then
   rm -rf "$work/cache"
-  run fit --fit-appearance "$fit" ${FIT_CONFIG:+--fit-config "$FIT_CONFIG"}
+  run fit "${fit_args[@]}"
 fi
 rm -rf "$work/cache/reenact/tracks"
-run cold
-run warm
+run cold "${fit_args[@]}"  # the same fit settings: the cached model's key
+run warm "${fit_args[@]}"
 
 /usr/bin/python3 - "$work" <<'PY'
 import json, re, sys
