@@ -195,6 +195,7 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
         bar = std::make_unique<ProgressBar>("fit appearance", total, progress_wanted(g.quiet));
       }
       last = step;
+      bar->set_total(total);  // auto: the steps the ceiling allows at the pace so far
       bar->update(step);
     };
     cb.held_out = [&](int64_t, double l1) {

@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -186,9 +187,15 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   }
   appearance::TrainerCallbacks tc;
   tc.held_out = cb.held_out;
-  tc.progress = [&cb](int64_t step, int64_t total) {
+  const auto train_start = std::chrono::steady_clock::now();
+  tc.progress = [&](int64_t step, int64_t total) {
     throw_if_interrupted();
-    if (cb.train) cb.train(step, total);
+    if (!cb.train) return;
+    if (r.until_plateau) {  // the steps the ceiling leaves at this pace: the bar's ETA is the time left, at most
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - train_start).count();
+      if (s > 0) total = std::clamp<int64_t>(std::llround(step * minutes * 60 / s), step, total);
+    }
+    cb.train(step, total);
   };
   appearance::TrainResult result = appearance::train_appearance(std::move(model), data, s, tc);
   for (auto it = result.history.rbegin(); it != result.history.rend(); ++it)
