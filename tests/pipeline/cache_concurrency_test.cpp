@@ -54,10 +54,14 @@ std::string frame_md5s(const std::string& video) {
 struct Transfers {
   Clips clips;
   std::string tiny = clips.tiny_model();
+  // fit_whole.yaml: the whole network trains, so a fit lasts long enough that processes started
+  // together meet it under way (the default fit.yaml's frozen encoders finish the tiny model's steps
+  // before the others arrive).
   std::string args(const std::string& out, const std::string& minutes = "0.1") const {
     return "--log-level info transfer " + shell_quote(clips.source) + " " + shell_quote(clips.target) +
-           " --fit-appearance " + minutes + " --base-appearance-model " + shell_quote(tiny) + " --json -o " +
-           shell_quote(out);
+           " --fit-appearance " + minutes + " --fit-config " +
+           shell_quote(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/fit_whole.yaml") +
+           " --base-appearance-model " + shell_quote(tiny) + " --json -o " + shell_quote(out);
   }
   // The command line without -q: the info lines (waiting, resumed) reach stderr.
   std::string loud(const std::string& reenact_args) const {
@@ -111,8 +115,8 @@ TEST(CacheConcurrency, AFitKilledMidwayIsResumedAndAPlantedPartIsNeverRead) {
   Transfers t;
   ASSERT_FALSE(::testing::Test::HasFailure());
   const fs::path fits = fs::path(t.clips.cache) / "reenact" / "appearance";
-  // A 10-minute budget: 240 steps of the tiny model (seconds), a checkpoint every 60; killed with -9
-  // once the first checkpoint is written.
+  // A 10-minute budget at fit_whole.yaml's 2.5 s per step: 240 steps of the tiny model (seconds), a
+  // checkpoint every 60; killed with -9 once the first checkpoint is written.
   const std::string first = t.clips.dir.file("first");
   const auto started = test::run_command(t.loud(t.args(first + ".mp4", "10")) + " > /dev/null 2> " +
                                          shell_quote(first + ".log") + " & echo $!");
