@@ -57,11 +57,11 @@ struct Transfers {
   // fit_whole.yaml: the whole network trains, so a fit lasts long enough that processes started
   // together meet it under way (the default fit.yaml's frozen encoders finish the tiny model's steps
   // before the others arrive).
-  std::string args(const std::string& out, const std::string& minutes = "0.1") const {
+  std::string args(const std::string& out, const std::string& minutes = "0.1", const std::string& extra = "") const {
     return "--log-level info transfer " + shell_quote(clips.source) + " " + shell_quote(clips.target) +
            " --fit-appearance " + minutes + " --fit-config " +
            shell_quote(std::string(REENACT_SOURCE_DIR) + "/configs/appearance/fit_whole.yaml") +
-           " --base-appearance-model " + shell_quote(tiny) + " --json -o " + shell_quote(out);
+           " --base-appearance-model " + shell_quote(tiny) + extra + " --json -o " + shell_quote(out);
   }
   // The command line without -q: the info lines (waiting, resumed) reach stderr.
   std::string loud(const std::string& reenact_args) const {
@@ -77,7 +77,12 @@ TEST(CacheConcurrency, FourTransfersOntoOneTargetFitItOnceAndAgree) {
   std::string script;
   for (int k = 0; k < n; ++k) {
     const std::string stem = t.clips.dir.file("run" + std::to_string(k));
-    script += "(" + t.loud(t.args(stem + ".mp4")) + " > " + shell_quote(stem + ".json") + " 2> " + shell_quote(stem + ".log") + "; echo $? > " +
+    // 2 minutes at 2.5 s a step: 48 steps of the tiny model (a second or two), so the processes
+    // that were waiting on the plate's lock meet the fit under way even on a loaded machine (10
+    // steps were over before they arrived). Lossless (--crf 0): the decoded frames are the rendered
+    // ones. At the default CRF x264 encodes the same frames a little differently in one process
+    // out of a few (one macroblock, ±1 grey level; it follows the process's heap, not the frames).
+    script += "(" + t.loud(t.args(stem + ".mp4", "2", " --crf 0")) + " > " + shell_quote(stem + ".json") + " 2> " + shell_quote(stem + ".log") + "; echo $? > " +
               shell_quote(stem + ".rc") + ") &\n";
   }
   script += "wait\n";
@@ -100,7 +105,7 @@ TEST(CacheConcurrency, FourTransfersOntoOneTargetFitItOnceAndAgree) {
     said_waiting += log.find("waiting for") != std::string::npos;
     const std::string frames = frame_md5s(stem + ".mp4");
     if (k == 0) first_frames = frames;
-    EXPECT_EQ(frames, first_frames) << "output " << k << " differs from output 0";
+    EXPECT_EQ(frames, first_frames) << "output " << k << " (" << how << ") differs from output 0";
   }
   EXPECT_EQ(fitted, 1);
   EXPECT_EQ(fitted + waited + cached, n);

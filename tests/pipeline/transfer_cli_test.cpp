@@ -319,8 +319,12 @@ TEST(TransferCli, FittedAppearanceModelIsCachedByTheTargetsContent) {
   const json second = parse(c.run(args));
   EXPECT_TRUE(second["appearance"]["from_cache"].get<bool>());
   EXPECT_EQ(second["appearance"]["steps"], first["appearance"]["steps"]);
-  // The fit (a person dataset of the target and the training) is skipped.
-  EXPECT_LT(2 * second["seconds"]["appearance"].get<double>(), first["seconds"]["appearance"].get<double>());
+  // The fit (a person dataset of the target and the training) is skipped: the model is the cached
+  // file, with the held-out L1 its fit measured (no time is compared: on a loaded machine the tiny
+  // fit and the load of its file take about as long).
+  EXPECT_EQ(second["appearance"]["fit"], "cached");
+  EXPECT_EQ(second["appearance"]["model"], first["appearance"]["model"]);
+  EXPECT_EQ(second["appearance"]["held_out_l1"], first["appearance"]["held_out_l1"]);
 
   // auto: a fit config whose plateau comes at the second check (a gain no check reaches) stops
   // there after its anneal, long before the ceiling, and says so.
