@@ -60,7 +60,7 @@ struct ReenactCliOptions {
   std::string fit_config;          // how the fit trains ("" = configs/appearance/fit.yaml)
   double fps = 0;
   double detail = 1;               // the reference frame's detail at the person's size (appearance/native_render.h)
-  int crf = 18, count = 1, windows = 1, batch = 8;
+  int crf = 16, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
   bool no_cache = false, side_by_side = false, json = false, check_pose = false, strict = false;
 };
@@ -437,6 +437,9 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   io::WriterOptions w;
   w.fps = rate;
   w.crf = o.crf;
+  // veryfast at CRF 16: the files of medium at CRF 18 (834 vs 837 KB for 10 s of 720p) in a third of
+  // x264's time (1.1-1.5 s vs 3.5 s; docs/benchmarks.md), the rest of a warm transfer unchanged.
+  w.preset = "veryfast";
   w.audio_from = audio_file(o);
   std::optional<io::VideoWriter> writer, check_writer;
   cv::Size size;
