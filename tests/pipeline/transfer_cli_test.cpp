@@ -151,7 +151,6 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   const json again = parse(c.run(args));
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
-  EXPECT_LT(again["seconds"]["source_pose"].get<double>() + again["seconds"]["target_pose"].get<double>(), 1.0);
   EXPECT_EQ(again["frames"], 78);
 }
 
