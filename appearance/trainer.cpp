@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <regex>
 #include <sstream>
+#include <unordered_map>
 
 #include <opencv2/imgproc.hpp>
 
@@ -212,6 +213,44 @@ std::vector<std::pair<int, int>> draw_look_swaps(const PersonDataset& data, cons
   return swaps;
 }
 
+// The appearance encoder's features (VUNet::appearance_features) of each pair's appearance frame,
+// computed once per frame: with the encoder frozen and the frames unaugmented they depend on the
+// frame alone. Computed without dropout, as rendering sees them. 40 KB a frame at 128².
+class FeatureStore {
+ public:
+  std::vector<torch::Tensor> gather(VUNetImpl& net, const detail::PairBatch& b,
+                                    const std::vector<std::pair<int, int>>& pairs) {
+    std::vector<int64_t> missing;
+    for (size_t i = 0; i < pairs.size(); ++i)
+      if (!stored_.count(pairs[i].second) &&
+          std::none_of(missing.begin(), missing.end(), [&](int64_t m) { return pairs[m].second == pairs[i].second; }))
+        missing.push_back(static_cast<int64_t>(i));
+    if (!missing.empty()) {
+      torch::NoGradGuard no_grad;
+      const bool was_training = net.is_training();
+      net.eval();
+      const torch::Tensor idx = torch::tensor(missing, torch::kLong);
+      const std::vector<torch::Tensor> f =
+          net.appearance_features(b.appearance.index_select(0, idx), b.appearance_stickman.index_select(0, idx));
+      if (was_training) net.train();
+      for (size_t m = 0; m < missing.size(); ++m) {
+        std::vector<torch::Tensor>& one = stored_[pairs[missing[m]].second];
+        for (const torch::Tensor& fk : f) one.push_back(fk.narrow(0, static_cast<int64_t>(m), 1).clone());
+      }
+    }
+    std::vector<torch::Tensor> out;
+    for (size_t k = 0; k < stored_.at(pairs.front().second).size(); ++k) {
+      std::vector<torch::Tensor> rows;
+      for (const auto& p : pairs) rows.push_back(stored_.at(p.second)[k]);
+      out.push_back(torch::cat(rows, 0));
+    }
+    return out;
+  }
+
+ private:
+  std::unordered_map<int, std::vector<torch::Tensor>> stored_;  // appearance frame -> per latent scale [1, C, r, r]
+};
+
 }  // namespace
 
 std::string csv_header() { return "step,lr,loss,l1,perceptual,alpha_bce,kl,regressor,look,gamma_kl,test_l1,seconds"; }
@@ -244,10 +283,12 @@ double held_out_l1(AppearanceModel& model, const PersonDataset& data, int max_fr
   }
   double sum = 0;
   int64_t count = 0;
+  FeatureStore features;  // the pairs share their appearance frames (one per person): each encoded once
+  const bool branch = model.options.network.appearance_branch;
   for (size_t i = 0; i < pairs.size(); i += 8) {
     const std::vector<std::pair<int, int>> chunk(pairs.begin() + i, pairs.begin() + std::min(pairs.size(), i + 8));
     const detail::PairBatch b = make_pair_batch(data, chunk, std::vector<detail::Augment>(chunk.size()), model.options);
-    const Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
+    const Posterior q = branch ? model.net->posterior(features.gather(*model.net, b, chunk)) : Posterior{};
     const auto [pred, truth] = composites(model.net->decode(b.target_shape, q.sample(false)), b.target, b.target_mask);
     sum += (pred - truth).abs().mean().item<double>() * chunk.size();
     count += chunk.size();
@@ -294,6 +335,11 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   const bool look_on = branch && obj.look_weight > 0 && several_people;
   if (branch && obj.look_weight > 0 && !several_people)
     spdlog::warn("objective.look_weight = {}: the data holds one person, so the look term is off", obj.look_weight);
+  // A frozen appearance encoder on unaugmented frames: its features are stored per frame (FeatureStore),
+  // a sixth of a step's time saved (docs/results/fit.md).
+  const bool cache_features = branch && frozen("appearance") && !t.augment_flip && t.augment_color == 0 &&
+                              t.augment_hue == 0 && t.augment_stretch == 0;
+  FeatureStore features;
   detail::PairSampler sampler(data);
   const PerceptualLoss perceptual(obj, settings.models_dir);
   model.net->train();
@@ -425,7 +471,8 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
     for (auto& g : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr);
     phase(0);
 
-    Posterior q = model.net->encode(b.appearance, b.appearance_stickman);
+    Posterior q = cache_features ? model.net->posterior(features.gather(*model.net, b, pairs))
+                                 : model.net->encode(b.appearance, b.appearance_stickman);
     std::vector<torch::Tensor> eps;
     if (branch) {
       auto gen = at::detail::createCPUGenerator(step_seed);

@@ -114,8 +114,14 @@ VUNetImpl::VUNetImpl(const AppearanceOptions& options) : options_(options) {
 int64_t VUNetImpl::channels_at(int scale) const { return channels(options_.network, scale); }
 
 Posterior VUNetImpl::encode(const torch::Tensor& appearance, const torch::Tensor& appearance_stickman) {
-  Posterior q;
-  if (appearance_.is_empty()) return q;
+  if (appearance_.is_empty()) return {};
+  return posterior(appearance_features(appearance, appearance_stickman));
+}
+
+std::vector<torch::Tensor> VUNetImpl::appearance_features(const torch::Tensor& appearance,
+                                                          const torch::Tensor& appearance_stickman) {
+  std::vector<torch::Tensor> f;
+  if (appearance_.is_empty()) return f;
   const int64_t R = options_.network.resolution;
   TORCH_CHECK(appearance.dim() == 4 && appearance.size(1) == 3 && appearance.size(2) == R && appearance.size(3) == R,
               "VUNet::encode: appearance must be [B, 3, ", R, ", ", R, "], got ", appearance.sizes());
@@ -123,9 +129,18 @@ Posterior VUNetImpl::encode(const torch::Tensor& appearance, const torch::Tensor
   if (channels_last_) in = in.contiguous(torch::MemoryFormat::ChannelsLast);
   const std::vector<torch::Tensor> h = appearance_(in);
   const int n = static_cast<int>(h.size());
+  for (size_t k = 0; k < heads_.size(); ++k) f.push_back(h[n - 1 - k].contiguous());  // small; NCHW
+  return f;
+}
+
+Posterior VUNetImpl::posterior(const std::vector<torch::Tensor>& features) {
+  Posterior q;
+  TORCH_CHECK(features.size() == heads_.size(), "VUNet::posterior: ", heads_.size(), " feature maps expected, got ",
+              features.size());
   for (size_t k = 0; k < heads_.size(); ++k) {
-    std::vector<torch::Tensor> ms = heads_[k](F::elu(h[n - 1 - k])).chunk(2, 1);
-    if (channels_last_) ms = {ms[0].contiguous(), ms[1].contiguous()};  // small; NCHW for the rest of the trainer
+    const torch::Tensor h = channels_last_ ? features[k].contiguous(torch::MemoryFormat::ChannelsLast) : features[k];
+    std::vector<torch::Tensor> ms = heads_[k](F::elu(h)).chunk(2, 1);
+    if (channels_last_) ms = {ms[0].contiguous(), ms[1].contiguous()};  // NCHW for the rest of the trainer
     q.mean.push_back(ms[0]);
     q.log_sigma.push_back(ms[1]);
   }

@@ -70,6 +70,11 @@ class VUNetImpl : public torch::nn::Module {
 
   // appearance: [B, 3, R, R] in [-1, 1]; its stickman [B, Cs, R, R] in [0, 1]
   Posterior encode(const torch::Tensor& appearance, const torch::Tensor& appearance_stickman);
+  // encode() in two halves: the appearance encoder's features at the latent scales (coarsest
+  // first, NCHW), and the posterior heads on them. A trainer with the encoder frozen computes the
+  // first once per frame and trains the heads on the stored features (appearance/trainer.cpp).
+  std::vector<torch::Tensor> appearance_features(const torch::Tensor& appearance, const torch::Tensor& appearance_stickman);
+  Posterior posterior(const std::vector<torch::Tensor>& features);
   // shape: the target's stickman [B, Cs, R, R], followed with network.warp_appearance by the
   // appearance's part warp onto it (shape_input below); z: Posterior sample (coarsest first;
   // ignored without the branch) -> [B, 3 (+1), R, R]: RGB in [-1, 1] (tanh), alpha logit

@@ -563,5 +563,49 @@ TEST(Trainer, APlateauStartsTheAnnealAndAResumedFitAnnealsWhereTheWholeOneDid) {
     EXPECT_TRUE(torch::allclose(p.value(), resumed.model.net->named_parameters()[p.key()], 1e-6, 1e-7)) << p.key();
 }
 
+// A frozen appearance encoder on unaugmented pairs: the trainer stores its features per frame and
+// trains the posterior heads on them (the fit's setting). encode() is the two halves in a row, the
+// encoder keeps its weights, the heads and the decoder learn.
+TEST(Trainer, AFrozenAppearanceEncodersStoredFeaturesStillTrainTheHeads) {
+  AppearanceOptions o = tiny_options();
+  o.training.batch = 4, o.training.steps = 6, o.training.eval_every = 0, o.training.grid_every = 0;
+  o.training.augment_flip = false, o.training.augment_color = 0;
+  o.training.frozen = {"shape", "appearance"};
+  o.validate();
+  PersonDataset d = two_people();
+  for (PersonFrame& f : d.frames) f.held_out = f.frame == 3;
+  torch::manual_seed(0);
+  AppearanceModel start = AppearanceModel::create(o);
+  AppearanceModel m = AppearanceModel::create(o);
+  {
+    torch::NoGradGuard g;
+    for (size_t k = 0; k < m.net->parameters().size(); ++k) m.net->parameters()[k].copy_(start.net->parameters()[k]);
+  }
+  start.net->eval();
+  {
+    torch::NoGradGuard g;
+    const detail::PairBatch b = detail::make_pair_batch(d, {{0, 1}, {4, 5}}, std::vector<detail::Augment>(2), o);
+    const Posterior whole = start.net->encode(b.appearance, b.appearance_stickman);
+    const Posterior halves = start.net->posterior(start.net->appearance_features(b.appearance, b.appearance_stickman));
+    ASSERT_EQ(whole.mean.size(), halves.mean.size());
+    for (size_t k = 0; k < whole.mean.size(); ++k) {
+      EXPECT_TRUE(torch::equal(whole.mean[k], halves.mean[k]));
+      EXPECT_TRUE(torch::equal(whole.log_sigma[k], halves.log_sigma[k]));
+    }
+  }
+  const TrainResult r = train_appearance(std::move(m), d, TrainerSettings{}, TrainerCallbacks{});
+  EXPECT_TRUE(r.complete);
+  auto same = [&](const std::string& name) {
+    return torch::equal(r.model.net->named_parameters()[name], start.net->named_parameters()[name]);
+  };
+  EXPECT_TRUE(same("appearance.stem.weight"));
+  EXPECT_TRUE(same("shape.stem.weight"));
+  EXPECT_FALSE(same("head0.weight"));
+  EXPECT_FALSE(same("dec_in0.weight"));
+  EXPECT_FALSE(same("out.weight"));
+  AppearanceModel trained = r.model;
+  EXPECT_GT(held_out_l1(trained, d, 4), 0);
+}
+
 }  // namespace
 }  // namespace reenact::appearance
