@@ -16,9 +16,10 @@ augment_color: 0         # ... nor are jittered colours (both cost held-out L1 i
 seconds_per_step: 1.0    # MINUTES budgets: steps = minutes · 60 / this (a frozen step on 2 cores at 128²)
 
 auto:                    # --fit-appearance auto (the default)
-  ceiling_minutes: 2     # the fit ends by then in any case (its anneal starts at 1 − anneal_fraction of it)
-  check_every: 10        # steps between held-out L1 checks (the progress bar shows the last) ...
-  check_frames: 24       # ... on this many held-out crops (about 1 s on 2 cores)
+  ceiling_minutes: 1.4   # the fit ends by then in any case (its anneal starts at 1 − anneal_fraction of it):
+                         # with tracking and rendering, a 10 s 720p first transfer in about 2 minutes
+  check_every: 15        # steps between held-out L1 checks (the progress bar shows the last) ...
+  check_frames: 16       # ... on this many held-out crops (about 0.5 s on 2 cores)
   patience: 3            # checks in a row without a new best start the anneal
   min_gain: 0.005        # a new best beats the old by this much (relative)
   anneal_fraction: 0.25  # the anneal (lr linear to the end fraction) is this share of the fit

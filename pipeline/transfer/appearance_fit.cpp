@@ -172,7 +172,9 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
                data.indices(false).size(), r.until_plateau ? "until the held-out L1 stops improving, at most" : "for",
                minutes, r.base_model);
   appearance::TrainerSettings s;
-  s.minutes = minutes;
+  // The budget is the fit's, dataset included (at least a tenth of it is left to train).
+  const double spent_min = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 60;
+  s.minutes = std::max(minutes * 0.1, minutes - spent_min);
   s.models_dir = r.models_dir.empty() ? pose::default_models_dir() : r.models_dir;
   if (r.use_cache) {
     s.checkpoint = out.path + ".ckpt";
@@ -192,8 +194,8 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
     throw_if_interrupted();
     if (!cb.train) return;
     if (r.until_plateau) {  // the steps the ceiling leaves at this pace: the bar's ETA is the time left, at most
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - train_start).count();
-      if (s > 0) total = std::clamp<int64_t>(std::llround(step * minutes * 60 / s), step, total);
+      const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - train_start).count();
+      if (sec > 0) total = std::clamp<int64_t>(std::llround(step * s.minutes * 60 / sec), step, total);
     }
     cb.train(step, total);
   };

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 
+#include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "io/core/error.h"
@@ -113,30 +114,37 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
   std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
   const auto t1 = std::chrono::steady_clock::now();
   network_s_ += std::chrono::duration<double>(t1 - t0).count();
-  std::vector<ComposedFrame> out;
-  const appearance::StickmanOptions stick = renderer_->stickman_options();
-  for (int64_t t = first; t < end; ++t) {
-    ComposedFrame f;
+  std::vector<ComposedFrame> out(static_cast<size_t>(end - first));
+  for (int64_t t = first; t < end; ++t) {  // the backdrop reads the video in order: one frame after another
+    ComposedFrame& f = out[t - first];
     f.box = boxes_[t];
     f.crop = std::move(rendered[t - first]);
-    // The alpha's faint tail (a few /255 far from the body) would tint the plate, and its islands
-    // away from the body would paste blotches: cut both.
-    cv::threshold(f.crop.alpha, f.crop.alpha, 6, 255, cv::THRESH_TOZERO);
-    appearance::clean_alpha(f.crop.alpha, crops[t - first]);
     f.background = backdrop_->frame(t);
-    f.frame = f.background.clone();
-    const appearance::NativeReference* ref =
-        references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
-    const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
-    appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
-    const cv::Mat s = appearance::draw_stickman(crops[t - first], S, stick);
-    std::vector<cv::Mat> ch;
-    cv::split(s, ch);
-    while (ch.size() < 3) ch.push_back(cv::Mat::zeros(S, S, CV_8U));
-    if (ch.size() > 3) cv::max(ch[0], ch[3], ch[0]), ch.resize(3);  // 4-channel layout: head into ch0
-    cv::merge(ch, f.stickman);
-    out.push_back(std::move(f));
   }
+  // The rest of each frame depends on that frame alone: over the cores (the network is idle
+  // meanwhile; OpenCV runs nested loops serially), the same pixels as one after another.
+  const appearance::StickmanOptions stick = renderer_->stickman_options();
+  cv::parallel_for_(cv::Range(0, static_cast<int>(out.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      ComposedFrame& f = out[i];
+      const int64_t t = first + i;
+      // The alpha's faint tail (a few /255 far from the body) would tint the plate, and its islands
+      // away from the body would paste blotches: cut both.
+      cv::threshold(f.crop.alpha, f.crop.alpha, 6, 255, cv::THRESH_TOZERO);
+      appearance::clean_alpha(f.crop.alpha, crops[i]);
+      f.frame = f.background.clone();
+      const appearance::NativeReference* ref =
+          references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
+      const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
+      appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
+      const cv::Mat s = appearance::draw_stickman(crops[i], S, stick);
+      std::vector<cv::Mat> ch;
+      cv::split(s, ch);
+      while (ch.size() < 3) ch.push_back(cv::Mat::zeros(S, S, CV_8U));
+      if (ch.size() > 3) cv::max(ch[0], ch[3], ch[0]), ch.resize(3);  // 4-channel layout: head into ch0
+      cv::merge(ch, f.stickman);
+    }
+  });
   composite_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   return out;
 }
