@@ -16,8 +16,8 @@ augment_color: 0         # ... nor are jittered colours (both cost held-out L1 i
 seconds_per_step: 1.0    # MINUTES budgets: steps = minutes · 60 / this (a frozen step on 2 cores at 128²)
 
 auto:                    # --fit-appearance auto (the default)
-  ceiling_minutes: 1.4   # the fit ends by then in any case (its anneal starts at 1 − anneal_fraction of it):
-                         # with tracking and rendering, a 10 s 720p first transfer in about 2 minutes
+  ceiling_minutes: 2     # the fit ends by then in any case, dataset included (its anneal starts at
+                         # 1 − anneal_fraction of it); fit_fast.yaml: 1.4, a 10 s 720p first transfer in ~2 min
   check_every: 15        # steps between held-out L1 checks (the progress bar shows the last) ...
   check_frames: 16       # ... on this many held-out crops (about 0.5 s on 2 cores)
   patience: 3            # checks in a row without a new best start the anneal

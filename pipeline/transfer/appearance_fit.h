@@ -69,7 +69,7 @@ struct FitOptions {
   bool augment_flip = false;       // one person's own frames: no mirrored dress, no colour jitter
   double augment_color = 0;
   double seconds_per_step = 1.0;   // a fixed budget's step count = minutes · 60 / this
-  double auto_minutes = 1.4;       // --fit-appearance auto: the ceiling
+  double auto_minutes = 2;         // --fit-appearance auto: the ceiling
   int check_every = 15;            // auto: steps between held-out checks ...
   int check_frames = 16;           // ... on this many held-out crops
   int patience = 3;                // auto: checks without a new best before the anneal

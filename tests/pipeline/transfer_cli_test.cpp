@@ -366,6 +366,11 @@ TEST(AppearanceFit, TheShippedFitConfigsLoadAndBudgetsParse) {
   EXPECT_EQ(fit.frozen, (std::vector<std::string>{"shape", "appearance"}));
   EXPECT_FALSE(fit.augment_flip);
   EXPECT_DOUBLE_EQ(fit.auto_minutes, 2);
+  EXPECT_EQ(fit.check_every, 15);
+  const pipeline::FitOptions fast = pipeline::load_fit_options(dir + "fit_fast.yaml");
+  EXPECT_EQ(fast.frozen, fit.frozen);  // the default's schedule with a shorter ceiling
+  EXPECT_DOUBLE_EQ(fast.lr, fit.lr);
+  EXPECT_DOUBLE_EQ(fast.auto_minutes, 1.4);
   const pipeline::FitOptions whole = pipeline::load_fit_options(dir + "fit_whole.yaml");
   EXPECT_TRUE(whole.frozen.empty());
   EXPECT_DOUBLE_EQ(whole.lr, 5e-4);
