@@ -336,7 +336,7 @@ TrainResult train_appearance(AppearanceModel model, const PersonDataset& data, c
   if (branch && obj.look_weight > 0 && !several_people)
     spdlog::warn("objective.look_weight = {}: the data holds one person, so the look term is off", obj.look_weight);
   // A frozen appearance encoder on unaugmented frames: its features are stored per frame (FeatureStore),
-  // a sixth of a step's time saved (docs/results/fit.md).
+  // about 13 % of a step's time saved (docs/results/fit.md).
   const bool cache_features = branch && frozen("appearance") && !t.augment_flip && t.augment_color == 0 &&
                               t.augment_hue == 0 && t.augment_stretch == 0;
   FeatureStore features;

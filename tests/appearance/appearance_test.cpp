@@ -497,6 +497,17 @@ TEST(PerceptualLoss, BlazePoseFeaturesAreDifferentiableAndSeeDifferences) {
   EXPECT_GT(blurred.grad().abs().sum().item<double>(), 0);
 }
 
+// A fresh model of `o` holding start's weights; whether a weight of two models is the same.
+AppearanceModel copy_of(const AppearanceModel& start, const AppearanceOptions& o) {
+  AppearanceModel m = AppearanceModel::create(o);
+  torch::NoGradGuard g;
+  for (size_t k = 0; k < m.net->parameters().size(); ++k) m.net->parameters()[k].copy_(start.net->parameters()[k]);
+  return m;
+}
+bool same_weight(const AppearanceModel& a, const AppearanceModel& b, const std::string& name) {
+  return torch::equal(a.net->named_parameters()[name], b.net->named_parameters()[name]);
+}
+
 // The plateau schedule (transfer --fit-appearance auto): a gain no check can reach makes the second
 // check a plateau, the lr is held until then and annealed over a/(1-a) of the steps so far, and the
 // run ends complete, long before training.steps. Killed mid-anneal and resumed, it ends as the
@@ -521,12 +532,7 @@ TEST(Trainer, APlateauStartsTheAnnealAndAResumedFitAnnealsWhereTheWholeOneDid) {
   };
   torch::manual_seed(0);
   const AppearanceModel start = AppearanceModel::create(o);
-  auto copy = [&] {
-    AppearanceModel m = AppearanceModel::create(o);
-    torch::NoGradGuard g;
-    for (size_t k = 0; k < m.net->parameters().size(); ++k) m.net->parameters()[k].copy_(start.net->parameters()[k]);
-    return m;
-  };
+  auto copy = [&] { return copy_of(start, o); };
   const TrainResult whole = train_appearance(copy(), d, s, cb);
   EXPECT_EQ(checks, (std::vector<int64_t>{4, 8}));  // the anneal has begun at the second: no more checks
   EXPECT_TRUE(whole.complete);
@@ -538,9 +544,7 @@ TEST(Trainer, APlateauStartsTheAnnealAndAResumedFitAnnealsWhereTheWholeOneDid) {
   EXPECT_DOUBLE_EQ(whole.history[8].lr, 1e-3);    // step 9: the anneal's first
   EXPECT_NEAR(whole.history[10].lr, 1e-3 * (1 - 0.9 * 2 / 3.0), 1e-12);
   // Frozen: the shape encoder and the coarse decoder as they started; the full-resolution decoder trained.
-  auto same = [&](const std::string& name) {
-    return torch::equal(whole.model.net->named_parameters()[name], start.net->named_parameters()[name]);
-  };
+  auto same = [&](const std::string& name) { return same_weight(whole.model, start, name); };
   EXPECT_TRUE(same("shape.stem.weight"));
   EXPECT_TRUE(same("appearance.stem.weight"));
   EXPECT_TRUE(same("dec2_0.conv1.weight"));
@@ -576,11 +580,7 @@ TEST(Trainer, AFrozenAppearanceEncodersStoredFeaturesStillTrainTheHeads) {
   for (PersonFrame& f : d.frames) f.held_out = f.frame == 3;
   torch::manual_seed(0);
   AppearanceModel start = AppearanceModel::create(o);
-  AppearanceModel m = AppearanceModel::create(o);
-  {
-    torch::NoGradGuard g;
-    for (size_t k = 0; k < m.net->parameters().size(); ++k) m.net->parameters()[k].copy_(start.net->parameters()[k]);
-  }
+  AppearanceModel m = copy_of(start, o);
   start.net->eval();
   {
     torch::NoGradGuard g;
@@ -595,9 +595,7 @@ TEST(Trainer, AFrozenAppearanceEncodersStoredFeaturesStillTrainTheHeads) {
   }
   const TrainResult r = train_appearance(std::move(m), d, TrainerSettings{}, TrainerCallbacks{});
   EXPECT_TRUE(r.complete);
-  auto same = [&](const std::string& name) {
-    return torch::equal(r.model.net->named_parameters()[name], start.net->named_parameters()[name]);
-  };
+  auto same = [&](const std::string& name) { return same_weight(r.model, start, name); };
   EXPECT_TRUE(same("appearance.stem.weight"));
   EXPECT_TRUE(same("shape.stem.weight"));
   EXPECT_FALSE(same("head0.weight"));
