@@ -21,7 +21,7 @@ option(REENACT_SANITIZE "Build with -fsanitize=address,undefined -fno-sanitize-r
 
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBAV REQUIRED IMPORTED_TARGET libavformat libavcodec libswscale libavutil)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs photo video calib3d)
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc imgcodecs photo video calib3d xphoto)
 find_package(spdlog REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 REQUIRED)

@@ -36,3 +36,7 @@ target_link_libraries(mask_check PRIVATE reenact_pose ${OpenCV_LIBS})
 add_executable(native_render_bench native_render_bench.cpp)
 target_link_libraries(native_render_bench PRIVATE reenact_appearance reenact_pipeline)
 target_compile_definitions(native_render_bench PRIVATE REENACT_DEFAULT_TEST_DATA="${REENACT_DEFAULT_TEST_DATA}")
+
+# The clean plate's never-seen region, filled by each method (pipeline/transfer/clean_plate.h).
+add_executable(plate_check plate_check.cpp)
+target_link_libraries(plate_check PRIVATE reenact_pipeline)

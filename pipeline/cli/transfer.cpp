@@ -395,6 +395,10 @@ struct RenderJob {
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;  // the detail's frames
   // --check-pose with --side-by-side: the result panel alone is also written here, for the check
   std::string check_video = {};
+  // Filled in by render_and_encode: the frames that show the plate's never-seen region, and its
+  // mean contrast there (Compositor::shown_hole_contrast).
+  int64_t shown_hole_frames = 0;
+  double shown_hole_contrast = 0;
 };
 
 // The target's camera motion for --json and run.json: how the output was composited and why.
@@ -409,7 +413,7 @@ json camera_json(const CameraMotion& m, Backdrop::Mode mode) {
 }
 
 // Renders, composites and encodes; writes the debug panels. Returns the output's size.
-cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional<DebugWriter>& debug) {
+cv::Size render_and_encode(RenderJob& job, Timings& timings, std::optional<DebugWriter>& debug) {
   const auto t0 = Clock::now();
   const ReenactCliOptions& o = job.o;
   const io::Rational rate = output_rate(o, job.target.video);
@@ -505,7 +509,12 @@ cv::Size render_and_encode(const RenderJob& job, Timings& timings, std::optional
   encode_s += std::chrono::duration<double>(Clock::now() - tc).count();
   timings.add("render_encode", t0);
   double network = 0, composite = 0;
-  for (const Compositor& c : comps) network += c.network_seconds(), composite += c.composite_seconds();
+  double shown = 0;
+  for (const Compositor& c : comps) {
+    network += c.network_seconds(), composite += c.composite_seconds();
+    shown += c.shown_hole_contrast() * c.shown_hole_frames(), job.shown_hole_frames += c.shown_hole_frames();
+  }
+  job.shown_hole_contrast = job.shown_hole_frames > 0 ? shown / job.shown_hole_frames : 0;
   timings.detail("render_network", network);
   timings.detail("composite", composite);
   timings.detail("encode", encode_s);
@@ -523,7 +532,7 @@ json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int6
           {"start_frame", at},
           {"target", {{"video", target.video}, {"frames", target.joints.size()}, {"fps", target.fps},
                       {"cached", target.from_cache}, {"plate_hole_fraction", target.plate_hole_fraction},
-                      {"plate_hole_contrast", target.plate_hole_contrast},
+                      {"plate_hole_contrast", target.plate_hole_contrast}, {"plate_hole_detail", target.plate_hole_detail},
                       {"camera", camera_json(target.camera_motion, Backdrop::mode_for(target))}}},
           {"behavior_model", o.behavior_model}};
 }
@@ -686,6 +695,10 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   // What of the output's background was made up rather than seen (spatial inpainting).
   summary["target"]["camera"]["inpainted_share"] = backdrop->inpainted_share();
   summary["target"]["camera"]["inpainted_frames"] = backdrop->inpainted_frames();
+  if (job.shown_hole_frames > 0) {  // where the body moved off the plate's never-seen region
+    summary["target"]["plate_hole_shown_frames"] = job.shown_hole_frames;
+    summary["target"]["plate_hole_contrast_shown"] = job.shown_hole_contrast;
+  }
   if (backdrop->inpainted_share() > 0)
     spdlog::info("{:.1f} % of the output's pixels are inpainted background ({} frames without an aligned plate)",
                  100 * backdrop->inpainted_share(), backdrop->inpainted_frames());

@@ -107,6 +107,17 @@ cv::Mat Backdrop::frame(int64_t t) {
   return inpainted_frame(f);
 }
 
+cv::Mat Backdrop::holes(int64_t t) const {
+  if (target_.plate_holes.empty() || mode_ == Mode::kInpainted || target_.plate_hole_fraction <= 0) return {};
+  if (mode_ == Mode::kStatic) return target_.plate_holes;
+  const std::optional<FrameAlignment> a = alignment_at(target_.camera_motion, target_frame(t));
+  if (!a) return {};
+  cv::Mat out;
+  cv::warpPerspective(target_.plate_holes, out, a->to_reference, target_.plate_holes.size(),
+                      cv::INTER_NEAREST | cv::WARP_INVERSE_MAP, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return out;
+}
+
 cv::Mat Backdrop::inpainted_frame(int64_t f) {
   if (!cursor_) cursor_ = std::make_unique<FrameCursor>(target_.video, at_);
   const cv::Mat region = inpainted_region(f);

@@ -43,6 +43,9 @@ class Backdrop {
   appearance::BodyKeypoints place(int64_t t, const appearance::BodyKeypoints& at_px) const;
   // CV_8UC3, the target's size. Frames are asked for in (nearly) increasing t.
   cv::Mat frame(int64_t t);
+  // The plate's never-seen region (TrackedVideo::plate_holes) where output frame t shows it (CV_8U;
+  // empty when that frame has no plate or the plate no holes).
+  cv::Mat holes(int64_t t) const;
   // Inpainted mode: the region of target frame f that is inpainted — the person's region on it and
   // its 3 neighbours each side (the joints jitter and lag on fast motion).
   cv::Mat inpainted_region(int64_t target_frame) const;

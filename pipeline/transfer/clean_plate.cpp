@@ -4,6 +4,7 @@
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/photo.hpp>
+#include <opencv2/xphoto/inpainting.hpp>
 
 #include "io/core/error.h"
 
@@ -77,8 +78,30 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
   }
   const int holes = cv::countNonZero(plate.holes);
   plate.hole_fraction = static_cast<double>(holes) / size.area();
-  if (holes < size.area()) plate.bgr = push_pull_fill(plate.bgr, trust);
+  if (holes < size.area()) {
+    plate.bgr = push_pull_fill(plate.bgr, trust);
+    if (options.fill == PlateFill::kFrequencySelective && holes > 0) {
+      // Over the push-pull (kept where FSR leaves a pixel as it was): every pixel not trusted in
+      // full is re-estimated from the trusted ones.
+      const cv::Mat unknown = trust < 1.0f;
+      // FSR's cost grows faster than the region's area (a 1080×1920 plate: 44 s): a frame is
+      // filled at most 1280 px on its longer side (2.5 s there) and the fill upsampled.
+      const double scale = std::min(1.0, 1280.0 / std::max(size.width, size.height));
+      cv::Mat fsr;
+      if (scale < 1) {
+        cv::Mat small, small_unknown, small_fsr;
+        cv::resize(plate.bgr, small, cv::Size(), scale, scale, cv::INTER_AREA);
+        cv::resize(unknown, small_unknown, small.size(), 0, 0, cv::INTER_AREA);
+        cv::xphoto::inpaint(small, small_unknown == 0, small_fsr, cv::xphoto::INPAINT_FSR_FAST);
+        cv::resize(small_fsr, fsr, size, 0, 0, cv::INTER_LINEAR);
+      } else {
+        cv::xphoto::inpaint(plate.bgr, ~unknown, fsr, cv::xphoto::INPAINT_FSR_FAST);
+      }
+      fsr.copyTo(plate.bgr, unknown);
+    }
+  }
   plate.hole_contrast = region_contrast(plate.bgr, plate.holes);
+  plate.hole_texture_ratio = region_texture_ratio(plate.bgr, plate.holes);
   return plate;
 }
 
@@ -135,14 +158,29 @@ cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight) {
   return out;
 }
 
-double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px) {
+double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px, const cv::Mat& allowed) {
   if (cv::countNonZero(region) == 0) return 0;
   cv::Mat grown;
   cv::dilate(region, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring_px + 1, 2 * ring_px + 1)));
-  const cv::Mat ring = grown & ~region;
+  cv::Mat ring = grown & ~region;
+  if (!allowed.empty()) ring &= allowed;
   if (cv::countNonZero(ring) == 0) return 0;
   const cv::Scalar a = cv::mean(bgr, region), b = cv::mean(bgr, ring);
   return (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3;
+}
+
+double region_texture_ratio(const cv::Mat& bgr, const cv::Mat& region, int ring_px) {
+  if (cv::countNonZero(region) == 0) return 0;
+  cv::Mat grown, grey, lap;
+  cv::dilate(region, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring_px + 1, 2 * ring_px + 1)));
+  const cv::Mat ring = grown & ~region;
+  if (cv::countNonZero(ring) == 0) return 0;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  cv::Laplacian(grey, lap, CV_32F);
+  cv::Scalar m_in, s_in, m_ring, s_ring;
+  cv::meanStdDev(lap, m_in, s_in, region);
+  cv::meanStdDev(lap, m_ring, s_ring, ring);
+  return s_ring[0] > 1e-9 ? (s_in[0] * s_in[0]) / (s_ring[0] * s_ring[0]) : 0;
 }
 
 CleanPlate build_aligned_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,

@@ -4,9 +4,10 @@
 // fewer than reliable_samples frames are trusted that much less (near where the person stays, the
 // few free samples often hold their shadow or blurred edge: a pale or dark silhouette). Both are
 // filled by a push-pull pyramid (the trusted pixels averaged level by level, each level's gaps
-// filled from the coarser one): a smooth fill from all around, without the streaks and smears of
-// a diffusion inpainting (OpenCV's Telea, used before: its region stood out from the ring around
-// it by 1.5–6 grey levels, docs/results/native.md). hole_contrast reports what remains.
+// filled from the coarser one: smooth, without a diffusion's streaks), and by default then by a
+// frequency-selective reconstruction over it, which carries the edges around the region through
+// it (a smooth fill fades them, so a standing person's outline shows as a pale figure:
+// docs/results/native.md). hole_contrast and hole_texture_ratio report what remains.
 //
 // In: frames (CV_8UC3, one size) and their person masks (CV_8U, 255 = person; empty = no person
 // on that frame); optionally per frame the pixels it saw at all (CV_8U, 255 = seen; not dilated:
@@ -28,11 +29,21 @@
 
 namespace reenact::pipeline {
 
+// How the pixels no frame shows (and those too few frames show) are filled.
+enum class PlateFill {
+  kPushPull,            // a smooth push-pull pyramid from all around: no streaks, but every edge
+                        // that runs into the region fades, so a standing person's outline shows
+  kFrequencySelective,  // xphoto's frequency-selective reconstruction (Genser et al. 2018, fast
+                        // mode): each block a sparse sum of the Fourier patterns of the pixels
+                        // around it, so edges and stripes run on through the region
+};
+
 struct CleanPlateOptions {
   int mask_dilation_px = 12;   // the mask's outline is uncertain (hair, motion blur): keep this much clear
   int min_samples = 1;         // free samples a pixel needs to be taken from the frames, else a hole
   double inpaint_radius_px = 5; // (unused since the push-pull fill; kept valid for old configs)
   int reliable_samples = 3;     // free samples for a pixel to be trusted in full (fewer: less)
+  PlateFill fill = PlateFill::kFrequencySelective;
   void validate() const;       // Error(kConfig)
 };
 
@@ -43,6 +54,9 @@ struct CleanPlate {
   // How much the filled never-seen region stands out: mean over B, G, R of |mean inside the holes −
   // mean of a 10-px ring around them| (grey levels; 0 without holes).
   double hole_contrast = 0;
+  // How much detail it has beside the scene around it: variance of the Laplacian inside ÷ in a
+  // 30-px ring (0 = a smooth blur; 1 = as detailed as around it; 0 without holes).
+  double hole_texture_ratio = 0;
 };
 
 // Pixels of `bgr` (CV_8UC3) weighted by `weight` (CV_32F in [0, 1]; 1 = keep as is, 0 = unknown)
@@ -50,7 +64,10 @@ struct CleanPlate {
 // weight, blended with the coarser level's estimate by the missing weight.
 cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight);
 // |mean inside `region` − mean of a ring of ring_px around it|, mean over channels; 0 if empty.
-double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px = 10);
+// `allowed` (CV_8U, optional): the ring only where it is non-zero (e.g. not on a pasted body).
+double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px = 10, const cv::Mat& allowed = {});
+// Variance of the grey Laplacian inside `region` ÷ in a ring of ring_px around it; 0 if empty.
+double region_texture_ratio(const cv::Mat& bgr, const cv::Mat& region, int ring_px = 30);
 
 // Error(kInput) for no frames, frames of different sizes or masks that do not match them.
 CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,

@@ -11,6 +11,7 @@
 
 #include "io/core/error.h"
 #include "io/core/motion.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "pipeline/process/interrupt.h"
 #include "pose/h36m_from_blazepose.h"
 #include "pose/pose_models.h"
@@ -137,6 +138,15 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
           references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
       const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
       appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
+      if (const cv::Mat holes = backdrop_->holes(t); !holes.empty()) {
+        // Where the body is not: the pixels the paste left as the backdrop (a little grown).
+        cv::Mat diff, body;
+        cv::absdiff(f.frame, f.background, diff);
+        cv::transform(diff, body, cv::Matx13f(1, 1, 1));
+        cv::dilate(body > 0, body, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
+        const cv::Mat free = body == 0, shown = holes & free;
+        if (cv::countNonZero(shown) >= kShownHolePx) f.shown_hole_contrast = region_contrast(f.frame, shown, 10, free);
+      }
       const cv::Mat s = appearance::draw_stickman(crops[i], S, stick);
       std::vector<cv::Mat> ch;
       cv::split(s, ch);
@@ -145,6 +155,8 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
       cv::merge(ch, f.stickman);
     }
   });
+  for (const ComposedFrame& f : out)
+    if (f.shown_hole_contrast >= 0) shown_contrast_sum_ += f.shown_hole_contrast, ++shown_frames_;
   composite_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   return out;
 }

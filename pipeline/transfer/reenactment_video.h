@@ -63,6 +63,10 @@ struct ComposedFrame {
   appearance::RenderedCrop crop;     // S x S, over grey and its alpha
   cv::Mat stickman;                  // CV_8UC3 S x S, the shape input in colour
   appearance::CropBox box;
+  // How the plate's never-seen region stands out where this frame shows it (the body moved away):
+  // region_contrast (grey levels) of the region less the pasted body against its ring less the
+  // body; -1 where the frame shows less than Compositor::kShownHolePx of it.
+  double shown_hole_contrast = -1;
 };
 
 class Compositor {
@@ -80,9 +84,15 @@ class Compositor {
   const std::vector<appearance::CropBox>& boxes() const { return boxes_; }
   double network_seconds() const { return network_s_; }   // in the renderer
   double composite_seconds() const { return composite_s_; }  // pasting, stickman pictures
+  // Over the frames composed so far that show the plate's never-seen region: their mean
+  // shown_hole_contrast and how many they are.
+  double shown_hole_contrast() const { return shown_frames_ > 0 ? shown_contrast_sum_ / shown_frames_ : 0; }
+  int64_t shown_hole_frames() const { return shown_frames_; }
+  static constexpr int kShownHolePx = 400;
 
  private:
-  double network_s_ = 0, composite_s_ = 0;
+  double network_s_ = 0, composite_s_ = 0, shown_contrast_sum_ = 0;
+  int64_t shown_frames_ = 0;
   std::shared_ptr<appearance::Renderer> renderer_;
   std::shared_ptr<Backdrop> backdrop_;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references_;

@@ -110,6 +110,13 @@ CameraMotion camera_from_npz(const io::NpzArchive& a, int64_t frames) {
 }
 
 // A static camera's motion for every frame, from the check on some of them.
+// The plate's never-seen share, and how it stands out, from its holes (a cached plate as a made one).
+void describe_holes(TrackedVideo& v) {
+  v.plate_hole_fraction = static_cast<double>(cv::countNonZero(v.plate_holes)) / v.plate_holes.total();
+  v.plate_hole_contrast = region_contrast(v.plate, v.plate_holes);
+  v.plate_hole_detail = region_texture_ratio(v.plate, v.plate_holes);
+}
+
 CameraMotion static_motion(const CameraMotion& check, int64_t frames) {
   CameraMotion m = check;
   m.frames.assign(static_cast<size_t>(frames), FrameAlignment{});
@@ -198,21 +205,23 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   cb.waiting = [](const std::string&, double) { throw_if_interrupted(); };
   if (!r.clean_plate) return from_track(pose::track_video(video, options, cb));
 
-  fs::path plate_path, camera_path;
+  fs::path plate_path, holes_path, camera_path;
   std::unique_ptr<io::FileLock> lock;  // one process makes a plate; the others wait, then read it
   if (r.use_cache) {
     // Named after the track they derive from: "<track key>.plate-<samples>-<version>.png" (v2: the
-    // push-pull fill of the never-seen region).
-    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v2";
+    // push-pull fill of the never-seen region; v3: its frequency-selective fill, and its holes).
+    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v3";
     const fs::path dir = io::cache_dir("tracks");
-    plate_path = dir / (key + ".png"), camera_path = dir / (key + ".camera.npz");
+    plate_path = dir / (key + ".png"), holes_path = dir / (key + ".holes.png"), camera_path = dir / (key + ".camera.npz");
     auto cached = [&]() -> std::optional<TrackedVideo> {
-      if (!fs::exists(plate_path) || !fs::exists(camera_path)) return std::nullopt;
+      if (!fs::exists(plate_path) || !fs::exists(holes_path) || !fs::exists(camera_path)) return std::nullopt;
       TrackedVideo v = from_track(pose::track_video(video, options, cb));
       try {
         v.plate = cv::imread(plate_path.string(), cv::IMREAD_COLOR);
-        if (v.plate.cols != v.width || v.plate.rows != v.height)
+        v.plate_holes = cv::imread(holes_path.string(), cv::IMREAD_GRAYSCALE);
+        if (v.plate.cols != v.width || v.plate.rows != v.height || v.plate_holes.size() != v.plate.size())
           throw Error(ErrorCode::kInput, "clean plate '" + plate_path.string() + "' is unreadable");
+        describe_holes(v);
         v.camera_motion = camera_from_npz(io::NpzArchive::read(camera_path.string()), v.body.frames);
         return v;
       } catch (const Error& e) {
@@ -224,7 +233,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
     lock = std::make_unique<io::FileLock>((dir / (key + ".lock")).string(), "clean plate of '" + video + "'",
                                           [](const std::string&, double) { throw_if_interrupted(); });
     if (auto v = cached()) return std::move(*v);  // made by the process we waited for
-    for (const fs::path& p : {plate_path, camera_path}) io::remove_stale_parts(p.string(), 0);
+    for (const fs::path& p : {plate_path, holes_path, camera_path}) io::remove_stale_parts(p.string(), 0);
   }
 
   // In the tracking pass (or, for a cached track, a decoding pass): frames for the plate's median
@@ -274,13 +283,16 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
     plate = build_aligned_clean_plate(plate_frames, plate_masks, sample_alignment, {});
   }
   v.plate = plate.bgr;
-  v.plate_hole_fraction = plate.hole_fraction;
-  v.plate_hole_contrast = plate.hole_contrast;
+  v.plate_holes = plate.holes;
+  describe_holes(v);
   if (plate.hole_fraction > 0.01)
     spdlog::warn("{} '{}': {:.1f} % of the background is never visible (the person covers it on every sampled "
                  "frame); it is filled from around it (it stands out by {:.1f} grey levels)", r.what, video,
                  100 * plate.hole_fraction, plate.hole_contrast);
-  if (r.use_cache) write_png(v.plate, plate_path), camera_to_npz(v.camera_motion).write(camera_path.string());
+  if (r.use_cache) {
+    write_png(v.plate, plate_path), write_png(v.plate_holes, holes_path);
+    camera_to_npz(v.camera_motion).write(camera_path.string());
+  }
   return v;
 }
 

@@ -5,7 +5,7 @@
 // its reference frame).
 //
 // Cache: the track is pose::track_video's; the plate and camera motion are
-// `<track key>.plate-<samples>-v2.png` and `….camera.npz` beside it, written atomically under
+// `<track key>.plate-<samples>-v3.png`, `….holes.png` and `….camera.npz` beside it, written atomically under
 // `….lock`, so one process makes them and the others wait and read them.
 //
 //   TrackingRequest r; r.clean_plate = true;
@@ -53,8 +53,10 @@ struct TrackedVideo {
   std::vector<std::optional<appearance::BodyKeypoints>> joints;  // [frames] image px, visibility
   cv::Mat plate;                                              // CV_8UC3 frame size (clean_plate), in
                                                               // camera_motion's reference frame
+  cv::Mat plate_holes;              // CV_8U, 255 where no sampled frame showed the background
   double plate_hole_fraction = 0;
   double plate_hole_contrast = 0;  // how much its filled never-seen region stands out (grey levels)
+  double plate_hole_detail = 0;    // its detail beside the ring's (clean_plate.h: hole_texture_ratio)
   CameraMotion camera_motion;                                 // (clean_plate) hand-held or static
   bool from_cache = false;
   double seconds = 0;                                         // spent tracking (0 on a cache hit)

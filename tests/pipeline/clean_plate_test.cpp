@@ -17,6 +17,14 @@
 namespace reenact::pipeline {
 namespace {
 
+// Mean over B, G, R of |a − b| inside `region`.
+double error_in(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region) {
+  cv::Mat d;
+  cv::absdiff(a, b, d);
+  const cv::Scalar m = cv::mean(d, region);
+  return (m[0] + m[1] + m[2]) / 3;
+}
+
 TEST(CleanPlate, RemovesAMovingPersonAndInpaintsWhatIsNeverSeen) {
   io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
   io::Frame f;
@@ -48,10 +56,12 @@ TEST(CleanPlate, RemovesAMovingPersonAndInpaintsWhatIsNeverSeen) {
   const cv::Vec3b centre = plate.bgr.at<cv::Vec3b>(155, 155);
   EXPECT_LT(centre[2], 200);
   EXPECT_LT(cv::norm(cv::mean(plate.bgr(cv::Rect(150, 150, 10, 10))) - cv::mean(background(cv::Rect(140, 140, 30, 30)))), 40);
-  // A small hole on a textured floor: the fill stands out about as a diffusion inpainting's would.
+  // A small hole on a textured floor: the fill is nearer the real floor than a diffusion
+  // inpainting's (OpenCV's Telea) and stands out from its ring about as much as the floor does.
   cv::Mat telea;
   cv::inpaint(plate.bgr, plate.holes, telea, 5, cv::INPAINT_TELEA);
-  EXPECT_LT(plate.hole_contrast, region_contrast(telea, plate.holes) + 1.0);
+  EXPECT_LT(error_in(plate.bgr, background, plate.holes), error_in(telea, background, plate.holes));
+  EXPECT_LT(plate.hole_contrast, region_contrast(background, plate.holes) + 2.0);
   EXPECT_NEAR(plate.hole_contrast, region_contrast(plate.bgr, plate.holes), 1e-9);
   // Bad input: masks that do not match.
   masks[3] = cv::Mat::zeros(10, 10, CV_8U);
@@ -91,8 +101,21 @@ TEST(CleanPlate, APersonWhoNeverMovesLeavesNoSilhouette) {
   const double truth = region_contrast(background, plate.holes), before = region_contrast(telea, plate.holes);
   std::printf("[ plate ] never-seen region vs the ring around it: %.2f grey levels (the real background there "
               "%.2f, Telea's fill %.2f)\n", plate.hole_contrast, truth, before);
-  EXPECT_LT(plate.hole_contrast, 6.0);
-  EXPECT_LT(plate.hole_contrast, 0.6 * before);
+  // The wall's baseboard runs through the figure: the frequency-selective fill continues it, where
+  // the smooth push-pull (the fill before) fades it into a pale figure — error against the real
+  // background inside the region, and the region's contrast to its ring near the real one's
+  // (a fill that stands out less than the real background would is a smooth blur, not a better one).
+  CleanPlateOptions smooth;
+  smooth.fill = PlateFill::kPushPull;
+  const CleanPlate pushed = build_clean_plate(frames, masks, smooth);
+  const double error = error_in(plate.bgr, background, plate.holes);
+  std::printf("[ plate ] error against the real background in the region: %.2f grey levels (push-pull %.2f, Telea "
+              "%.2f); detail %.2f of the ring's (push-pull %.2f)\n", error, error_in(pushed.bgr, background, plate.holes),
+              error_in(telea, background, plate.holes), plate.hole_texture_ratio, pushed.hole_texture_ratio);
+  EXPECT_LT(error, 0.5 * error_in(pushed.bgr, background, plate.holes));
+  EXPECT_LT(error, 1.25 * error_in(telea, background, plate.holes));  // about as near as Telea's (4.7 to 5.2)
+  EXPECT_LT(std::abs(plate.hole_contrast - truth), 3.0);
+  EXPECT_GT(plate.hole_texture_ratio, 2 * pushed.hole_texture_ratio);
   // Nothing of the red figure is left anywhere.
   cv::Mat red;
   cv::inRange(plate.bgr, cv::Scalar(0, 0, 150), cv::Scalar(90, 90, 255), red);

@@ -92,7 +92,8 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   const fs::path cache_tracks = fs::path(c.cache) / "reenact" / "tracks";
   std::string plate_path;
   for (const auto& e : fs::directory_iterator(cache_tracks))
-    if (e.path().string().find(".plate-") != std::string::npos && e.path().extension() == ".png")
+    if (e.path().string().find(".plate-") != std::string::npos && e.path().extension() == ".png" &&
+        e.path().string().find(".holes.") == std::string::npos)
       plate_path = e.path().string();
   ASSERT_FALSE(plate_path.empty());
   const cv::Mat plate = cv::imread(plate_path);
@@ -152,6 +153,10 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
   EXPECT_EQ(again["frames"], 78);
+  // ... and the plate too, its never-seen region reported as the first run did.
+  EXPECT_GT(j["target"]["plate_hole_fraction"].get<double>(), 0);
+  for (const char* k : {"plate_hole_fraction", "plate_hole_contrast", "plate_hole_detail"})
+    EXPECT_NEAR(again["target"][k].get<double>(), j["target"][k].get<double>(), 1e-9) << k;
 }
 
 // A hand-held target (issue 16): the dumbbell clip shaken by ffmpeg (a turn of up to 0.7°, shifts
@@ -179,7 +184,8 @@ TEST(TransferCli, HandHeldTargetKeepsItsCameraInTheOutput) {
   std::string track, plate_path;
   for (const auto& e : fs::directory_iterator(fs::path(c.cache) / "reenact" / "tracks")) {
     const std::string p = e.path().string();
-    if (p.find(".plate-") != std::string::npos && p.substr(p.size() - 4) == ".png") plate_path = p;
+    if (p.find(".plate-") != std::string::npos && p.substr(p.size() - 4) == ".png" && p.find(".holes.") == std::string::npos)
+      plate_path = p;
   }
   ASSERT_FALSE(plate_path.empty());
   for (const auto& e : fs::directory_iterator(fs::path(c.cache) / "reenact" / "tracks")) {
