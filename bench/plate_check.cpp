@@ -5,9 +5,11 @@
 // Laplacian inside the hole ÷ in a 30-px ring: 0 = a smooth blur where the scene has detail, ~1 =
 // as detailed as around it) and the plate's seconds (median and fill). Writes NAME.<method>.png,
 // NAME.holes.png and NAME.telea.png (OpenCV's Telea inpainting of the holes, for comparison).
+// PLATE_CHECK_NO_FEET=1: the person's masks alone, without the feet's region (the plate before).
 //   plate_check OUT_DIR VIDEO...
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -39,9 +41,11 @@ int main(int argc, char** argv) {
     const int64_t every = std::max<int64_t>(1, total / r.plate_samples);
     std::vector<cv::Mat> frames, masks;
     pose::TrackCallbacks cb;
-    cb.visit = [&](const io::Frame& f, const pose::FramePose&, const cv::Mat& mask) {
+    const bool feet = !std::getenv("PLATE_CHECK_NO_FEET");  // (before the feet were left out)
+    cb.visit = [&](const io::Frame& f, const pose::FramePose& pose, const cv::Mat& mask) {
       if (f.index % every == 0 && static_cast<int>(frames.size()) < r.plate_samples)
-        frames.push_back(f.bgr.clone()), masks.push_back(mask.clone());
+        frames.push_back(f.bgr.clone()),
+            masks.push_back(feet ? pipeline::plate_person_mask(pose, mask, f.bgr.size()) : mask.clone());
     };
     pose::track_video(video, r.pose_options(), cb);
     const std::string name = std::filesystem::path(video).stem().string();

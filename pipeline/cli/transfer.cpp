@@ -357,7 +357,8 @@ json placement_json(const Placement& p, const PoseSequence* source) {
             {"max_turn_deg", p.max_turn_deg},
             {"steered_frames", p.steered_frames}, {"floor_y_m", p.floor_y},
             {"feet", {{"placed", feet(p.feet_before)}, {"output", feet(p.feet_after)}}},
-            {"trunk_tilt_deg", {{"output", trunk_tilt_deg(p.motion)}}}};
+            {"trunk_tilt_deg", {{"output", trunk_tilt_deg(p.motion)}, {"start", p.start_tilt_deg},
+                                {"straightened", p.straightened_deg}}}};
   if (p.mode == RootMode::kScene) {
     j["region"] = p.region;
     j["floor_shift_m"] = p.floor_shift_m;
@@ -671,7 +672,10 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
     results.push_back(behavior::transfer(model, source->body, target.body, at));
   const double fps_out = output_rate(o, o.target).value();
   std::vector<Placement> placements;
-  for (const PoseSequence& r : results) placements.push_back(place_motion(r, target, at, root_mode, {}));
+  PlacementOptions placing;
+  // Upright: the output's trunk leans no more than the source's does on average (sampling: the default).
+  if (source) placing.allowed_tilt_deg = std::clamp(trunk_tilt_deg(source->body), 0.0, 90.0);
+  for (const PoseSequence& r : results) placements.push_back(place_motion(r, target, at, root_mode, placing));
   const json windows =
       behavior_windows(model, source ? &source->body : nullptr, placements.front().motion, fps_out, &results.front());
   const auto backdrop = std::make_shared<Backdrop>(target, at, fps_out);

@@ -16,6 +16,7 @@ void CleanPlateOptions::validate() const {
   if (min_samples < 1) throw Error(ErrorCode::kConfig, "clean plate min_samples must be >= 1");
   if (!(inpaint_radius_px > 0)) throw Error(ErrorCode::kConfig, "clean plate inpaint_radius_px must be > 0");
   if (reliable_samples < 1) throw Error(ErrorCode::kConfig, "clean plate reliable_samples must be >= 1");
+  if (!(fsr_min_ring_gradient >= 0)) throw Error(ErrorCode::kConfig, "clean plate fsr_min_ring_gradient must be >= 0");
 }
 
 CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,
@@ -97,7 +98,25 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
       } else {
         cv::xphoto::inpaint(plate.bgr, ~unknown, fsr, cv::xphoto::INPAINT_FSR_FAST);
       }
-      fsr.copyTo(plate.bgr, unknown);
+      // Per region: FSR only where edges run up to it (the ring's mean gradient); around a plain
+      // surface the smooth fill is the right answer, and FSR would carry the faint leftovers of
+      // the person's outline in the ring inwards (a grey band on a studio wall).
+      cv::Mat grey, gx, gy, gradient, grouped, labels;
+      cv::cvtColor(plate.bgr, grey, cv::COLOR_BGR2GRAY);
+      cv::Sobel(grey, gx, CV_32F, 1, 0);
+      cv::Sobel(grey, gy, CV_32F, 0, 1);
+      cv::magnitude(gx, gy, gradient);
+      cv::dilate(unknown, grouped, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(17, 17)));
+      const int n = cv::connectedComponents(grouped, labels, 8, CV_32S);
+      const cv::Mat ring_kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21));
+      for (int k = 1; k < n; ++k) {
+        const cv::Mat region = unknown & (labels == k);
+        cv::Mat ring;
+        cv::dilate(region, ring, ring_kernel);
+        ring &= ~unknown;
+        const double edges = cv::countNonZero(ring) > 0 ? cv::mean(gradient, ring)[0] : 0;
+        if (edges >= options.fsr_min_ring_gradient) fsr.copyTo(plate.bgr, region);
+      }
     }
   }
   plate.hole_contrast = region_contrast(plate.bgr, plate.holes);

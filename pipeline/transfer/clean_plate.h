@@ -44,6 +44,10 @@ struct CleanPlateOptions {
   double inpaint_radius_px = 5; // (unused since the push-pull fill; kept valid for old configs)
   int reliable_samples = 3;     // free samples for a pixel to be trusted in full (fewer: less)
   PlateFill fill = PlateFill::kFrequencySelective;
+  // (frequency-selective) a region whose 10-px ring has a mean Sobel gradient below this (grey
+  // levels) keeps the smooth fill: measured, plain studio walls 3.5–4.2, the dumbbell room's pillar
+  // and floor 10.3, the test's brick wall 15 (docs/results/native.md).
+  double fsr_min_ring_gradient = 6;
   void validate() const;       // Error(kConfig)
 };
 

@@ -127,6 +127,32 @@ void plant(PoseSequence& m, double floor_y, const PlacementOptions& o) {
     }
 }
 
+// The trunk's angle to the up axis on frame t (degrees; 0 for a degenerate trunk).
+double tilt_at(const PoseSequence& m, int64_t t) {
+  const Eigen::Vector3f d = m.at(t, h36m::kThorax) - m.at(t, h36m::kPelvis);
+  return d.norm() > 1e-6 ? std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI : 0;
+}
+
+// The upright correction (placement.h): frames t >= 1 rotated about their ankles' midpoint, towards
+// the up axis in the plane of the start posture's lean, by min(1, t / ease) of its excess tilt.
+// Returns the full angle (degrees; 0 if the start leans no more than allowed).
+double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
+  if (m.frames < 2) return 0;
+  const Eigen::Vector3f d0 = m.at(0, h36m::kThorax) - m.at(0, h36m::kPelvis);
+  const double excess = tilt_at(m, 0) - allowed_deg;
+  const Eigen::Vector3f axis = d0.cross(Eigen::Vector3f::UnitY());
+  if (excess <= 0.5 || axis.norm() < 1e-6) return 0;
+  const Eigen::Vector3f unit = axis.normalized();
+  const double ease = std::max(1.0, ease_s * m.fps);
+  for (int64_t t = 1; t < m.frames; ++t) {
+    const Eigen::Matrix3f r =
+        Eigen::AngleAxisf(static_cast<float>(excess * M_PI / 180 * std::min(1.0, t / ease)), unit).toRotationMatrix();
+    const Eigen::Vector3f pivot = 0.5f * (m.at(t, h36m::kLAnkle) + m.at(t, h36m::kRAnkle));
+    for (int j = 0; j < m.joints(); ++j) m.set(t, j, pivot + r * (m.at(t, j) - pivot));
+  }
+  return excess;
+}
+
 }  // namespace
 
 RootMode parse_root_mode(const std::string& name) {
@@ -147,6 +173,8 @@ void PlacementOptions::validate() const {
   if (!(max_turn_deg_s > 0)) bad("max_turn_deg_s must be > 0");
   if (!(lookahead_s > 0)) bad("lookahead_s must be > 0");
   if (!(contact_height_m > 0) || !(contact_speed_m_s > 0)) bad("contact thresholds must be > 0");
+  if (!(allowed_tilt_deg >= 0 && allowed_tilt_deg <= 90)) bad("allowed_tilt_deg must be in [0, 90]");
+  if (!(upright_ease_s >= 0)) bad("upright_ease_s must be >= 0");
 }
 
 double floor_height(const PoseSequence& body) {
@@ -205,8 +233,14 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   out.motion = result;
   out.floor_y = floor_height(target.body);
   const int64_t T = result.frames;
-  for (int64_t t = 0; t < T; ++t) out.source_path.push_back(ground(result.at(t, h36m::kPelvis)));
   if (T == 0) return out;
+  out.start_tilt_deg = tilt_at(result, 0);
+  // Upright first (not for `source`: the model's motion as it is); the placement below then steers
+  // the straightened body, whose pelvis path is the one placed.
+  PoseSequence straight = result;
+  if (o.upright && mode != RootMode::kSource)
+    out.straightened_deg = straighten(straight, o.allowed_tilt_deg, o.upright_ease_s);
+  for (int64_t t = 0; t < T; ++t) out.source_path.push_back(ground(straight.at(t, h36m::kPelvis)));
   const Eigen::Vector2d start = out.source_path.front();
   if (mode == RootMode::kSource) {
     out.placed_path = out.source_path;
@@ -214,7 +248,7 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
     return out;
   }
   if (mode == RootMode::kInPlace) {
-    for (int64_t t = 0; t < T; ++t) set_frame(out.motion, t, placed(result, t, start, 0));
+    for (int64_t t = 0; t < T; ++t) set_frame(out.motion, t, placed(straight, t, start, 0));
     for (int64_t t = 0; t < T; ++t) out.placed_path.push_back(start);
     out.feet_before = out.feet_after = foot_stats(out.motion, out.floor_y, o);
     return out;
@@ -223,13 +257,13 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   // Scene. The decoded feet may stand above or below the target's floor (the model's own stature
   // and floor): the body is lowered or raised onto it, eased in over half a second from frame 0
   // (the target's posture, which stands on it already).
-  PoseSequence snapped = result;
+  PoseSequence snapped = straight;
   {
-    const double dy = out.floor_y - floor_height(result);
+    const double dy = out.floor_y - floor_height(straight);
     const int64_t ease = std::max<int64_t>(1, std::lround(0.5 * result.fps));
     for (int64_t t = 1; t < T; ++t) {
       const float d = static_cast<float>(dy * std::min<double>(1.0, double(t) / ease));
-      for (int j = 0; j < 17; ++j) snapped.set(t, j, result.at(t, j) + Eigen::Vector3f(0, d, 0));
+      for (int j = 0; j < 17; ++j) snapped.set(t, j, straight.at(t, j) + Eigen::Vector3f(0, d, 0));
     }
     out.floor_shift_m = dy;
   }

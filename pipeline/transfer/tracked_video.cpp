@@ -12,6 +12,7 @@
 #include <optional>
 
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "io/cache.h"
 #include "io/core/error.h"
@@ -145,6 +146,29 @@ CameraMotion camera_motion_pass(const std::string& video, const TrackedVideo& v,
 
 }  // namespace
 
+cv::Mat plate_person_mask(const pose::FramePose& pose, const cv::Mat& mask, cv::Size size) {
+  cv::Mat out = mask.empty() ? cv::Mat(size, CV_8U, cv::Scalar(0)) : mask.clone();
+  if (!pose.found) return out;
+  // BlazePose's 33: ankles 27/28, heels 29/30, toes (foot index) 31/32.
+  std::vector<cv::Point> feet;
+  double foot = 0;
+  for (int side = 0; side < 2; ++side) {
+    const auto& b = pose.landmarks.body;
+    const Eigen::Vector3f &heel = b[29 + side].image_px, &toe = b[31 + side].image_px;
+    foot = std::max<double>(foot, (toe.head<2>() - heel.head<2>()).norm());
+    for (int i : {27 + side, 29 + side, 31 + side})
+      if (b[i].presence > 0.5f) feet.emplace_back(cvRound(b[i].image_px.x()), cvRound(b[i].image_px.y()));
+  }
+  if (feet.size() < 3 || foot < 2) return out;
+  std::vector<cv::Point> hull;
+  cv::convexHull(feet, hull);
+  cv::Mat region(size, CV_8U, cv::Scalar(0));
+  cv::fillConvexPoly(region, hull, cv::Scalar(255));
+  const int grow = std::max(2, static_cast<int>(std::lround(0.5 * foot)));
+  cv::dilate(region, region, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * grow + 1, 2 * grow + 1)));
+  return out | region;
+}
+
 StartChoice choose_start_frame(const TrackedVideo& v) {
   StartChoice best;
   const double floor_y = floor_height(v.body);
@@ -209,8 +233,9 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   std::unique_ptr<io::FileLock> lock;  // one process makes a plate; the others wait, then read it
   if (r.use_cache) {
     // Named after the track they derive from: "<track key>.plate-<samples>-<version>.png" (v2: the
-    // push-pull fill of the never-seen region; v3: its frequency-selective fill, and its holes).
-    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v3";
+    // push-pull fill of the never-seen region; v4: its frequency-selective fill where edges run up
+    // to it, its holes, the feet left out).
+    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v4";
     const fs::path dir = io::cache_dir("tracks");
     plate_path = dir / (key + ".png"), holes_path = dir / (key + ".holes.png"), camera_path = dir / (key + ".camera.npz");
     auto cached = [&]() -> std::optional<TrackedVideo> {
@@ -248,7 +273,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   std::optional<CameraAligner> aligner;
   cv::Mat reference_bgr, reference_mask;
   int64_t n = 0;
-  cb.visit = [&](const io::Frame& f, const pose::FramePose&, const cv::Mat& mask) {
+  cb.visit = [&](const io::Frame& f, const pose::FramePose& pose, const cv::Mat& mask) {
     if (n % kCheckEvery == 0) {
       if (!aligner) {
         aligner.emplace(f.bgr, mask, CameraMotionOptions{}, n);
@@ -258,7 +283,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
     }
     if (f.index % every == 0 && static_cast<int>(plate_frames.size()) < r.plate_samples) {
       plate_frames.push_back(f.bgr.clone());
-      plate_masks.push_back(mask.clone());
+      plate_masks.push_back(plate_person_mask(pose, mask, f.bgr.size()));
       plate_indices.push_back(n);
     }
     ++n;

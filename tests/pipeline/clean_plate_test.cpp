@@ -12,6 +12,7 @@
 #include "io/core/error.h"
 #include "io/video/video_reader.h"
 #include "pipeline/transfer/clean_plate.h"
+#include "pipeline/transfer/tracked_video.h"
 #include "tests/support/test_support.h"
 
 namespace reenact::pipeline {
@@ -122,6 +123,56 @@ TEST(CleanPlate, APersonWhoNeverMovesLeavesNoSilhouette) {
   EXPECT_EQ(cv::countNonZero(red), 0);
   // Away from the figure the background is untouched.
   EXPECT_EQ(cv::norm(plate.bgr(cv::Rect(0, 0, 150, 270)), background(cv::Rect(0, 0, 150, 270)), cv::NORM_INF), 0);
+}
+
+}  // namespace
+}  // namespace reenact::pipeline
+
+namespace reenact::pipeline {
+namespace {
+
+// Around a plain surface the smooth fill is kept: FSR is for regions that edges run up to.
+TEST(CleanPlate, APlainWallKeepsTheSmoothFill) {
+  cv::Mat wall(180, 320, CV_8UC3, cv::Scalar(200, 190, 215));
+  cv::Mat noise(wall.size(), CV_8UC3);
+  cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(1));
+  wall += noise;
+  std::vector<cv::Mat> frames, masks;
+  for (int i = 0; i < 6; ++i) {
+    cv::Mat frame = wall.clone(), mask = cv::Mat::zeros(wall.size(), CV_8U);
+    cv::rectangle(mask, cv::Rect(140 + i, 40, 40, 120), cv::Scalar(255), cv::FILLED);
+    frame.setTo(cv::Scalar(30, 30, 30), mask);
+    frames.push_back(frame), masks.push_back(mask);
+  }
+  CleanPlateOptions smooth;
+  smooth.fill = PlateFill::kPushPull;
+  const CleanPlate chosen = build_clean_plate(frames, masks, {}), pushed = build_clean_plate(frames, masks, smooth);
+  ASSERT_GT(chosen.hole_fraction, 0.05);
+  EXPECT_EQ(cv::norm(chosen.bgr, pushed.bgr, cv::NORM_INF), 0);
+  EXPECT_LT(chosen.hole_contrast, 1.0);
+}
+
+// The plate leaves out the feet's region as well as the mask: the hull of both feet's ankle, heel
+// and toe landmarks, grown by half a foot's length (white shoes the segmentation misses).
+TEST(CleanPlate, ThePlatesPersonMaskCoversTheFeet) {
+  const cv::Size size(320, 240);
+  pose::FramePose p;
+  p.found = true;
+  const float pts[6][2] = {{100, 200}, {140, 202}, {95, 210}, {145, 212}, {115, 215}, {160, 214}};  // ankles, heels, toes
+  for (int i = 0; i < 6; ++i) {
+    p.landmarks.body[27 + i].image_px = {pts[i][0], pts[i][1], 0};
+    p.landmarks.body[27 + i].presence = 0.9f;
+  }
+  cv::Mat mask = cv::Mat::zeros(size, CV_8U);
+  cv::rectangle(mask, cv::Rect(100, 40, 50, 150), cv::Scalar(255), cv::FILLED);  // the body, feet missed
+  const cv::Mat out = plate_person_mask(p, mask, size);
+  EXPECT_EQ(cv::countNonZero(out & mask), cv::countNonZero(mask)) << "the mask is kept";
+  EXPECT_EQ(out.at<uint8_t>(210, 130), 255) << "between the feet";
+  EXPECT_EQ(out.at<uint8_t>(214, 160), 255) << "a toe";
+  EXPECT_EQ(out.at<uint8_t>(214, 168), 255) << "grown by half the longer foot (21 px heel to toe)";
+  EXPECT_EQ(out.at<uint8_t>(214, 175), 0);
+  p.found = false;
+  EXPECT_EQ(cv::countNonZero(plate_person_mask(p, mask, size) != mask), 0) << "no pose: the mask alone";
 }
 
 }  // namespace

@@ -7,6 +7,8 @@
 
 #include <cmath>
 
+#include <Eigen/Geometry>
+
 #include "io/core/error.h"
 #include "pipeline/transfer/reenactment_video.h"
 
@@ -154,6 +156,37 @@ TEST(Placement, PlantedFeetStopSlidingOnTheFloor) {
   EXPECT_NEAR(before.skate_mm, 6, 0.5);  // 0.15 m/s at 25 fps
   const Placement p = place_motion(glide, target, 0, RootMode::kScene, {});
   EXPECT_LT(p.feet_after.skate_mm, 0.5 * before.skate_mm) << p.feet_after.skate_mm;
+}
+
+TEST(Placement, AStartPostureLeaningBeyondTheSourcesTiltIsStraightenedAfterFrameZero) {
+  // The target leans 15° sideways (rotated about her ankles, as against a railing); the source's
+  // trunk leans 3° on average.
+  TrackedVideo target = scene_target(camera(1280, 720, 900, 0), 0, -1.5f, -5);
+  const Eigen::Matrix3f lean = Eigen::AngleAxisf(15 * M_PI / 180, Eigen::Vector3f::UnitZ()).toRotationMatrix();
+  for (int64_t t = 0; t < target.body.frames; ++t) {
+    const Eigen::Vector3f pivot = 0.5f * (target.body.at(t, h36m::kLAnkle) + target.body.at(t, h36m::kRAnkle));
+    for (int j = 0; j < 17; ++j) target.body.set(t, j, pivot + lean * (target.body.at(t, j) - pivot));
+  }
+  const PoseSequence walker = walk(target, {0.3f, 0}, 3);
+  PlacementOptions o = no_planting();
+  o.allowed_tilt_deg = 3;
+  const Placement p = place_motion(walker, target, 0, RootMode::kScene, o);
+  EXPECT_NEAR(p.start_tilt_deg, 15, 0.5);
+  EXPECT_NEAR(p.straightened_deg, 12, 0.5);
+  for (int j = 0; j < 17; ++j) EXPECT_EQ(p.motion.at(0, j), walker.at(0, j)) << "frame 0 is the target's posture";
+  auto tilt = [](const PoseSequence& m, int64_t t) {
+    const Eigen::Vector3f d = m.at(t, h36m::kThorax) - m.at(t, h36m::kPelvis);
+    return std::acos(d.normalized().y()) * 180 / M_PI;
+  };
+  EXPECT_NEAR(tilt(p.motion, 12), 15 - 12 * 12 / 25.0, 0.5) << "half-way through the second it eases over";
+  for (int64_t t = 25; t < p.motion.frames; ++t) EXPECT_NEAR(tilt(p.motion, t), 3, 0.5) << t;
+  // A rigid rotation: bone lengths kept.
+  for (const auto& [a, b] : Skeleton::h36m17().bones())
+    EXPECT_NEAR((p.motion.at(40, a) - p.motion.at(40, b)).norm(), (walker.at(40, a) - walker.at(40, b)).norm(), 1e-5);
+  // `source` keeps the model's motion; an upright start is left as it is.
+  EXPECT_EQ(place_motion(walker, target, 0, RootMode::kSource, o).motion.xyz, walker.xyz);
+  const TrackedVideo upright = scene_target(camera(1280, 720, 900, 0), 0, -1.5f, -5);
+  EXPECT_EQ(place_motion(walk(upright, {0.3f, 0}, 3), upright, 0, RootMode::kScene, o).straightened_deg, 0);
 }
 
 TEST(Placement, UnknownRootModeNamesTheChoices) {
