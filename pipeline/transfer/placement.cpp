@@ -133,24 +133,42 @@ double tilt_at(const PoseSequence& m, int64_t t) {
   return d.norm() > 1e-6 ? std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI : 0;
 }
 
-// The upright correction (placement.h): frames t >= 1 rotated about their ankles' midpoint, towards
-// the up axis in the plane of the start posture's lean, by min(1, t / ease) of its excess tilt.
-// Returns the full angle (degrees; 0 if the start leans no more than allowed).
+// The upright correction (placement.h): frame t >= 1 rotated about its ankles' midpoint, towards the
+// up axis in the plane of its lean, by min(1, t / ease) of the excess over allowed_deg of the
+// lean's slow part (the trunk direction's per-axis median over a second around t: a bow or a quick
+// sway is the behavior's and stays). Returns the largest rotation made (degrees; 0 if none).
 double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
-  if (m.frames < 2) return 0;
-  const Eigen::Vector3f d0 = m.at(0, h36m::kThorax) - m.at(0, h36m::kPelvis);
-  const double excess = tilt_at(m, 0) - allowed_deg;
-  const Eigen::Vector3f axis = d0.cross(Eigen::Vector3f::UnitY());
-  if (excess <= 0.5 || axis.norm() < 1e-6) return 0;
-  const Eigen::Vector3f unit = axis.normalized();
+  const int64_t T = m.frames;
+  if (T < 2) return 0;
+  std::vector<Eigen::Vector3f> trunk(T);
+  for (int64_t t = 0; t < T; ++t) {
+    const Eigen::Vector3f d = m.at(t, h36m::kThorax) - m.at(t, h36m::kPelvis);
+    trunk[t] = d.norm() > 1e-6 ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f::UnitY();
+  }
+  const int64_t half = std::max<int64_t>(1, std::lround(0.5 * m.fps));
   const double ease = std::max(1.0, ease_s * m.fps);
-  for (int64_t t = 1; t < m.frames; ++t) {
-    const Eigen::Matrix3f r =
-        Eigen::AngleAxisf(static_cast<float>(excess * M_PI / 180 * std::min(1.0, t / ease)), unit).toRotationMatrix();
+  double most = 0;
+  for (int64_t t = 1; t < T; ++t) {
+    // Per axis the median over the second around t: a bow of a few frames does not move it.
+    Eigen::Vector3f slow;
+    for (int c = 0; c < 3; ++c) {
+      std::vector<float> v;
+      for (int64_t k = std::max<int64_t>(0, t - half); k <= std::min(T - 1, t + half); ++k) v.push_back(trunk[k][c]);
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      slow[c] = v[v.size() / 2];
+    }
+    if (slow.norm() < 1e-6) continue;
+    slow.normalize();
+    const double excess = std::acos(std::clamp(double(slow.y()), -1.0, 1.0)) * 180 / M_PI - allowed_deg;
+    const Eigen::Vector3f axis = slow.cross(Eigen::Vector3f::UnitY());
+    if (excess <= 0 || axis.norm() < 1e-6) continue;
+    const double angle = excess * std::min(1.0, t / ease);
+    const Eigen::Matrix3f r = Eigen::AngleAxisf(static_cast<float>(angle * M_PI / 180), axis.normalized()).toRotationMatrix();
     const Eigen::Vector3f pivot = 0.5f * (m.at(t, h36m::kLAnkle) + m.at(t, h36m::kRAnkle));
     for (int j = 0; j < m.joints(); ++j) m.set(t, j, pivot + r * (m.at(t, j) - pivot));
+    most = std::max(most, angle);
   }
-  return excess;
+  return most;
 }
 
 }  // namespace

@@ -23,10 +23,11 @@
 // (y = the target's own foot level). foot_stats() reports skate (mean horizontal speed of contact
 // feet, mm per frame) and float (mean contact-foot height above the floor, mm).
 //
-// Upright (scene and in-place): a start posture whose trunk leans further from the up axis than
-// allowed_tilt_deg (the caller passes the source's mean trunk tilt) is straightened — every frame
-// after frame 0 rotated about its ankles' midpoint by a share of the excess growing to all of it
-// over upright_ease_s — so a body that starts leaning on a railing does not travel leaning.
+// Upright (scene and in-place): where the body's lean — its trunk direction's median over a second
+// — is further from the up axis than allowed_tilt_deg (the caller passes the source's mean trunk
+// tilt), that frame is rotated about its ankles' midpoint by the excess (eased in from frame 0 over
+// upright_ease_s), so a body that starts leaning on a railing, or that the model makes lean into a
+// walk, does not travel leaning; a bow or a sway faster than the average is the behavior's.
 //
 // All in the target's lifted frame (camera-fixed, gravity-aligned metres, y up; pose/lifting.h).
 //
@@ -56,7 +57,7 @@ struct PlacementOptions {
   bool plant_feet = true;          // the contact-foot correction
   double contact_height_m = 0.06;  // a foot this near the floor ...
   double contact_speed_m_s = 0.35; // ... and slower than this touches it
-  bool upright = true;             // straighten a start posture leaning beyond allowed_tilt_deg
+  bool upright = true;             // straighten a lean beyond allowed_tilt_deg
   double allowed_tilt_deg = 10;    // the trunk tilt the output may keep (transfer: the source's mean)
   double upright_ease_s = 1.0;     // the straightening grows to its full angle over this long
   void validate() const;           // Error(kUsage)
@@ -84,7 +85,7 @@ struct Placement {
   std::vector<Eigen::Vector2d> region_outline;            // the allowed floor region (x, z), for plots
   FootStats feet_before, feet_after;                      // of the placed motion, before and after planting
   double start_tilt_deg = 0;       // the start posture's trunk tilt
-  double straightened_deg = 0;     // the rotation the upright correction grew to (0: none)
+  double straightened_deg = 0;     // the largest rotation the upright correction made (0: none)
 };
 
 // `result`: the behavior's output in target.body's frame, frame 0 = the target's posture at `at`.

@@ -189,6 +189,29 @@ TEST(Placement, AStartPostureLeaningBeyondTheSourcesTiltIsStraightenedAfterFrame
   EXPECT_EQ(place_motion(walk(upright, {0.3f, 0}, 3), upright, 0, RootMode::kScene, o).straightened_deg, 0);
 }
 
+TEST(Placement, ALeanTheModelMakesIsStraightenedAndABowIsKept) {
+  // An upright start; the body leans 12° forward into its walk over the first second, and bows 35°
+  // for a fifth of a second at 2 s.
+  const TrackedVideo target = scene_target(camera(1280, 720, 900, 0), 0, -1.5f, -5);
+  PoseSequence walker = walk(target, {0.3f, 0}, 3);
+  for (int64_t t = 0; t < walker.frames; ++t) {
+    double deg = 12 * std::min(1.0, t / 25.0);
+    if (std::abs(t - 50) <= 2) deg = 35;
+    const Eigen::Matrix3f r = Eigen::AngleAxisf(static_cast<float>(deg * M_PI / 180), Eigen::Vector3f::UnitX()).toRotationMatrix();
+    const Eigen::Vector3f pivot = 0.5f * (walker.at(t, h36m::kLAnkle) + walker.at(t, h36m::kRAnkle));
+    for (int j = 0; j < 17; ++j) walker.set(t, j, pivot + r * (walker.at(t, j) - pivot));
+  }
+  PlacementOptions o = no_planting();
+  o.allowed_tilt_deg = 3;
+  const Placement p = place_motion(walker, target, 0, RootMode::kScene, o);
+  auto tilt = [](const PoseSequence& m, int64_t t) {
+    const Eigen::Vector3f d = m.at(t, h36m::kThorax) - m.at(t, h36m::kPelvis);
+    return std::acos(d.normalized().y()) * 180 / M_PI;
+  };
+  for (int64_t t : {30, 40, 65, 74}) EXPECT_NEAR(tilt(p.motion, t), 3, 1.0) << t;
+  EXPECT_GT(tilt(p.motion, 50), 25) << "the bow stays";
+}
+
 TEST(Placement, UnknownRootModeNamesTheChoices) {
   try {
     parse_root_mode("floor");
