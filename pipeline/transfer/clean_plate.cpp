@@ -19,6 +19,10 @@ void CleanPlateOptions::validate() const {
   if (!(fsr_min_ring_gradient >= 0)) throw Error(ErrorCode::kConfig, "clean plate fsr_min_ring_gradient must be >= 0");
 }
 
+namespace {
+void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOptions& options);
+}
+
 CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,
                              const CleanPlateOptions& options, const std::vector<cv::Mat>& seen) {
   options.validate();
@@ -81,48 +85,61 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
   plate.hole_fraction = static_cast<double>(holes) / size.area();
   if (holes < size.area()) {
     plate.bgr = push_pull_fill(plate.bgr, trust);
-    if (options.fill == PlateFill::kFrequencySelective && holes > 0) {
-      // Over the push-pull (kept where FSR leaves a pixel as it was): every pixel not trusted in
-      // full is re-estimated from the trusted ones.
-      const cv::Mat unknown = trust < 1.0f;
-      // FSR's cost grows faster than the region's area (a 1080×1920 plate: 44 s): a frame is
-      // filled at most 1280 px on its longer side (2.5 s there) and the fill upsampled.
-      const double scale = std::min(1.0, 1280.0 / std::max(size.width, size.height));
-      cv::Mat fsr;
-      if (scale < 1) {
-        cv::Mat small, small_unknown, small_fsr;
-        cv::resize(plate.bgr, small, cv::Size(), scale, scale, cv::INTER_AREA);
-        cv::resize(unknown, small_unknown, small.size(), 0, 0, cv::INTER_AREA);
-        cv::xphoto::inpaint(small, small_unknown == 0, small_fsr, cv::xphoto::INPAINT_FSR_FAST);
-        cv::resize(small_fsr, fsr, size, 0, 0, cv::INTER_LINEAR);
-      } else {
-        cv::xphoto::inpaint(plate.bgr, ~unknown, fsr, cv::xphoto::INPAINT_FSR_FAST);
-      }
-      // Per region: FSR only where edges run up to it (the ring's mean gradient); around a plain
-      // surface the smooth fill is the right answer, and FSR would carry the faint leftovers of
-      // the person's outline in the ring inwards (a grey band on a studio wall).
-      cv::Mat grey, gx, gy, gradient, grouped, labels;
-      cv::cvtColor(plate.bgr, grey, cv::COLOR_BGR2GRAY);
-      cv::Sobel(grey, gx, CV_32F, 1, 0);
-      cv::Sobel(grey, gy, CV_32F, 0, 1);
-      cv::magnitude(gx, gy, gradient);
-      cv::dilate(unknown, grouped, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(17, 17)));
-      const int n = cv::connectedComponents(grouped, labels, 8, CV_32S);
-      const cv::Mat ring_kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21));
-      for (int k = 1; k < n; ++k) {
-        const cv::Mat region = unknown & (labels == k);
-        cv::Mat ring;
-        cv::dilate(region, ring, ring_kernel);
-        ring &= ~unknown;
-        const double edges = cv::countNonZero(ring) > 0 ? cv::mean(gradient, ring)[0] : 0;
-        if (edges >= options.fsr_min_ring_gradient) fsr.copyTo(plate.bgr, region);
-      }
-    }
+    if (options.fill == PlateFill::kFrequencySelective && holes > 0) continue_edges(plate.bgr, trust < 1.0f, options);
   }
   plate.hole_contrast = region_contrast(plate.bgr, plate.holes);
   plate.hole_texture_ratio = region_texture_ratio(plate.bgr, plate.holes);
   return plate;
 }
+
+namespace {
+
+// The frequency-selective fill over the push-pull, of `unknown` (every pixel not trusted
+// in full). Per region (fragments within 8 px are one): FSR only where edges run up to it — the
+// mean Sobel gradient of its 10-px ring; around a plain surface the smooth fill is the right
+// answer, and FSR would carry the faint leftovers of the person's outline in the ring inwards (a
+// grey band on a studio wall). The regions kept smooth count as known to FSR, which then has
+// only the others to fill.
+void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOptions& options) {
+  cv::Mat grey, gx, gy, gradient, grouped, labels, stats, centroids;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  cv::Sobel(grey, gx, CV_32F, 1, 0);
+  cv::Sobel(grey, gy, CV_32F, 0, 1);
+  cv::magnitude(gx, gy, gradient);
+  cv::dilate(unknown, grouped, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(17, 17)));
+  const int n = cv::connectedComponentsWithStats(grouped, labels, stats, centroids, 8, CV_32S);
+  const cv::Mat ring_kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(21, 21));
+  const cv::Rect frame(0, 0, bgr.cols, bgr.rows);
+  cv::Mat selected(bgr.size(), CV_8U, cv::Scalar(0));
+  for (int k = 1; k < n; ++k) {
+    const cv::Rect box = cv::Rect(stats.at<int>(k, cv::CC_STAT_LEFT) - 12, stats.at<int>(k, cv::CC_STAT_TOP) - 12,
+                                  stats.at<int>(k, cv::CC_STAT_WIDTH) + 24, stats.at<int>(k, cv::CC_STAT_HEIGHT) + 24) &
+                         frame;
+    const cv::Mat region = unknown(box) & (labels(box) == k);
+    cv::Mat ring;
+    cv::dilate(region, ring, ring_kernel);
+    ring &= ~unknown(box);
+    const double edges = cv::countNonZero(ring) > 0 ? cv::mean(gradient(box), ring)[0] : 0;
+    if (edges >= options.fsr_min_ring_gradient) selected(box) |= region;
+  }
+  if (cv::countNonZero(selected) == 0) return;
+  // FSR's cost grows faster than the region's area (a 1080×1920 plate: 44 s): a frame is filled at
+  // most 1280 px on its longer side (2.5 s there) and the fill upsampled into the region.
+  const double scale = std::min(1.0, 1280.0 / std::max(bgr.cols, bgr.rows));
+  cv::Mat fsr;
+  if (scale < 1) {
+    cv::Mat small, small_selected, small_fsr;
+    cv::resize(bgr, small, cv::Size(), scale, scale, cv::INTER_AREA);
+    cv::resize(selected, small_selected, small.size(), 0, 0, cv::INTER_AREA);
+    cv::xphoto::inpaint(small, small_selected == 0, small_fsr, cv::xphoto::INPAINT_FSR_FAST);
+    cv::resize(small_fsr, fsr, bgr.size(), 0, 0, cv::INTER_LINEAR);
+  } else {
+    cv::xphoto::inpaint(bgr, ~selected, fsr, cv::xphoto::INPAINT_FSR_FAST);
+  }
+  fsr.copyTo(bgr, selected);
+}
+
+}  // namespace
 
 cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight) {
   // Level 0: the weighted image and its weights; each coarser level their area averages.
