@@ -77,7 +77,7 @@ void set_frame(PoseSequence& s, int64_t t, const std::array<Eigen::Vector3f, 17>
 }
 
 // The foot-contact correction: the root shifted so that a contact foot stays where it touched
-// down, and contact feet rest on the floor.
+// down (and with lift_feet, raised or lowered so contact feet rest on the floor).
 void plant(PoseSequence& m, double floor_y, const PlacementOptions& o) {
   const int64_t T = m.frames;
   if (T < 2) return;
@@ -104,7 +104,7 @@ void plant(PoseSequence& m, double floor_y, const PlacementOptions& o) {
     }
     shift[t] = stance >= 0 ? Eigen::Vector2d(anchor[stance] - ground(m.at(t, kFeet[stance]))) : prev;
     lift[t] = stance >= 0 ? -lowest : (t > 0 ? lift[t - 1] : 0.0);
-    lift[t] = std::clamp(lift[t], -0.15, 0.15);
+    lift[t] = o.lift_feet ? std::clamp(lift[t], -0.15, 0.15) : 0.0;
   }
   // A short moving average: a foot lifting off changes the demand by a step.
   std::vector<Eigen::Vector2d> s2(T);

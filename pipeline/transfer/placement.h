@@ -18,10 +18,12 @@
 //
 // Then the feet: the decoded body is moved onto the target's floor (its feet's level eased in
 // from frame 0), contact frames (a foot within contact_height_m of the floor and slower than
-// contact_speed_m_s) are found on the placed motion, and the root is shifted (the whole body,
-// bone lengths kept) so that a contact foot stays where it touched down, on the target's floor
-// (y = the target's own foot level). foot_stats() reports skate (mean horizontal speed of contact
-// feet, mm per frame) and float (mean contact-foot height above the floor, mm).
+// contact_speed_m_s) are found on the placed motion, and the root is shifted horizontally (the
+// whole body, bone lengths kept) so that a contact foot stays where it touched down; its level is
+// the floor move's (lift_feet: also raised or lowered onto the floor frame by frame — that bob
+// changed the behavior the encoder reads, d_β +13–25 % on three pairs: docs/results/placement.md).
+// foot_stats() reports skate (mean horizontal speed of contact feet, mm per frame) and float (mean
+// contact-foot height above the floor, mm).
 //
 // Upright (scene and in-place): where the body's lean — its trunk direction's median over a second
 // — is further from the up axis than allowed_tilt_deg (the caller passes the source's mean trunk
@@ -55,6 +57,7 @@ struct PlacementOptions {
   double max_turn_deg_s = 90;      // steering: the fastest turn of the path (and body)
   double lookahead_s = 1.0;        // steering: how far ahead the path is checked
   bool plant_feet = true;          // the contact-foot correction
+  bool lift_feet = false;          // ... also lifting contact feet onto the floor frame by frame
   double contact_height_m = 0.06;  // a foot this near the floor ...
   double contact_speed_m_s = 0.35; // ... and slower than this touches it
   bool upright = true;             // straighten a lean beyond allowed_tilt_deg
