@@ -358,7 +358,8 @@ json placement_json(const Placement& p, const PoseSequence* source) {
             {"steered_frames", p.steered_frames}, {"floor_y_m", p.floor_y},
             {"feet", {{"placed", feet(p.feet_before)}, {"output", feet(p.feet_after)}}},
             {"trunk_tilt_deg", {{"output", trunk_tilt_deg(p.motion)}, {"start", p.start_tilt_deg},
-                                {"straightened", p.straightened_deg}}}};
+                                {"straightened", p.straightened_deg}}},
+            {"lean_deg", {{"output", lean_deg(p.motion)}}}};
   if (p.mode == RootMode::kScene) {
     j["region"] = p.region;
     j["floor_shift_m"] = p.floor_shift_m;
@@ -368,6 +369,7 @@ json placement_json(const Placement& p, const PoseSequence* source) {
   if (source) {
     j["feet"]["source"] = feet(foot_stats(*source, floor_height(*source)));
     j["trunk_tilt_deg"]["source"] = trunk_tilt_deg(*source);
+    j["lean_deg"]["source"] = lean_deg(*source);
   }
   return j;
 }
@@ -673,8 +675,8 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   const double fps_out = output_rate(o, o.target).value();
   std::vector<Placement> placements;
   PlacementOptions placing;
-  // Upright: the output's trunk leans no more than the source's does on average (sampling: the default).
-  if (source) placing.allowed_tilt_deg = std::clamp(trunk_tilt_deg(source->body), 0.0, 90.0);
+  // Upright: the output's lean (its slow part) no more than the source's (sampling: the default).
+  if (source) placing.allowed_tilt_deg = std::clamp(lean_deg(source->body), 0.0, 90.0);
   for (const PoseSequence& r : results) placements.push_back(place_motion(r, target, at, root_mode, placing));
   const json windows =
       behavior_windows(model, source ? &source->body : nullptr, placements.front().motion, fps_out, &results.front());

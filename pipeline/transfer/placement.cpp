@@ -135,30 +135,39 @@ double tilt_at(const PoseSequence& m, int64_t t) {
 
 // The upright correction (placement.h): frame t >= 1 rotated about its ankles' midpoint, towards the
 // up axis in the plane of its lean, by min(1, t / ease) of the excess over allowed_deg of the
-// lean's slow part (the trunk direction's per-axis median over a second around t: a bow or a quick
-// sway is the behavior's and stays). Returns the largest rotation made (degrees; 0 if none).
-double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
+// lean's slow part (slow_lean: a bow or a quick sway is the behavior's and stays). Returns the largest rotation made (degrees; 0 if none).
+// Per frame the lean's slow part: the unit trunk direction's per-axis median over the second
+// around it (a bow of a few frames does not move it); zero where the trunk is degenerate.
+std::vector<Eigen::Vector3f> slow_lean(const PoseSequence& m) {
   const int64_t T = m.frames;
-  if (T < 2) return 0;
-  std::vector<Eigen::Vector3f> trunk(T);
+  std::vector<Eigen::Vector3f> trunk(T), slow(T, Eigen::Vector3f::Zero());
   for (int64_t t = 0; t < T; ++t) {
     const Eigen::Vector3f d = m.at(t, h36m::kThorax) - m.at(t, h36m::kPelvis);
     trunk[t] = d.norm() > 1e-6 ? Eigen::Vector3f(d.normalized()) : Eigen::Vector3f::UnitY();
   }
   const int64_t half = std::max<int64_t>(1, std::lround(0.5 * m.fps));
+  std::vector<float> v;
+  for (int64_t t = 0; t < T; ++t) {
+    for (int c = 0; c < 3; ++c) {
+      v.clear();
+      for (int64_t k = std::max<int64_t>(0, t - half); k <= std::min(T - 1, t + half); ++k) v.push_back(trunk[k][c]);
+      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+      slow[t][c] = v[v.size() / 2];
+    }
+    if (slow[t].norm() > 1e-6) slow[t].normalize();
+  }
+  return slow;
+}
+
+double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
+  const int64_t T = m.frames;
+  if (T < 2) return 0;
+  const std::vector<Eigen::Vector3f> lean = slow_lean(m);
   const double ease = std::max(1.0, ease_s * m.fps);
   double most = 0;
   for (int64_t t = 1; t < T; ++t) {
-    // Per axis the median over the second around t: a bow of a few frames does not move it.
-    Eigen::Vector3f slow;
-    for (int c = 0; c < 3; ++c) {
-      std::vector<float> v;
-      for (int64_t k = std::max<int64_t>(0, t - half); k <= std::min(T - 1, t + half); ++k) v.push_back(trunk[k][c]);
-      std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-      slow[c] = v[v.size() / 2];
-    }
+    const Eigen::Vector3f slow = lean[t];
     if (slow.norm() < 1e-6) continue;
-    slow.normalize();
     const double excess = std::acos(std::clamp(double(slow.y()), -1.0, 1.0)) * 180 / M_PI - allowed_deg;
     const Eigen::Vector3f axis = slow.cross(Eigen::Vector3f::UnitY());
     if (excess <= 0 || axis.norm() < 1e-6) continue;
@@ -229,6 +238,14 @@ FootStats foot_stats(const PoseSequence& seq, double floor_y, const PlacementOpt
   if (contacts > 0) s.skate_mm = 1000 * skate / contacts, s.float_mm = 1000 * up / contacts;
   s.contact_fraction = pairs > 0 ? double(contacts) / pairs : 0;
   return s;
+}
+
+double lean_deg(const PoseSequence& seq) {
+  double sum = 0;
+  int64_t n = 0;
+  for (const Eigen::Vector3f& l : slow_lean(seq))
+    if (l.norm() > 1e-6) sum += std::acos(std::clamp(double(l.y()), -1.0, 1.0)) * 180 / M_PI, ++n;
+  return n > 0 ? sum / n : 0;
 }
 
 double trunk_tilt_deg(const PoseSequence& seq) {

@@ -26,8 +26,8 @@
 // contact-foot height above the floor, mm).
 //
 // Upright (scene and in-place): where the body's lean — its trunk direction's median over a second
-// — is further from the up axis than allowed_tilt_deg (the caller passes the source's mean trunk
-// tilt), that frame is rotated about its ankles' midpoint by the excess (eased in from frame 0 over
+// — is further from the up axis than allowed_tilt_deg (the caller passes the source's, lean_deg),
+// that frame is rotated about its ankles' midpoint by the excess (eased in from frame 0 over
 // upright_ease_s), so a body that starts leaning on a railing, or that the model makes lean into a
 // walk, does not travel leaning; a bow or a sway faster than the average is the behavior's.
 //
@@ -61,7 +61,7 @@ struct PlacementOptions {
   double contact_height_m = 0.06;  // a foot this near the floor ...
   double contact_speed_m_s = 0.35; // ... and slower than this touches it
   bool upright = true;             // straighten a lean beyond allowed_tilt_deg
-  double allowed_tilt_deg = 10;    // the trunk tilt the output may keep (transfer: the source's mean)
+  double allowed_tilt_deg = 10;    // the lean the output may keep (transfer: the source's lean_deg)
   double upright_ease_s = 1.0;     // the straightening grows to its full angle over this long
   void validate() const;           // Error(kUsage)
 };
@@ -98,6 +98,9 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
 // The target's floor height: the level of its feet over the frames where they are lowest.
 double floor_height(const PoseSequence& body);
 FootStats foot_stats(const PoseSequence& seq, double floor_y, const PlacementOptions& options = {});
+// The mean angle (degrees) of the lean's slow part — the trunk direction's per-axis median over a
+// second — to the up axis: what the upright correction compares (PlacementOptions::allowed_tilt_deg).
+double lean_deg(const PoseSequence& seq);
 // Mean angle (degrees) between the trunk (pelvis -> thorax) and the up axis over the valid frames.
 double trunk_tilt_deg(const PoseSequence& seq);
 
