@@ -133,7 +133,7 @@ double tilt_at(const PoseSequence& m, int64_t t) {
   return d.norm() > 1e-6 ? std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI : 0;
 }
 
-// The upright correction (placement.h): frame t >= 1 rotated about its ankles' midpoint, towards the
+// The upright correction (placement.h): frame t >= 1 rotated about its lower ankle, towards the
 // up axis in the plane of its lean, by min(1, t / ease) of the excess over allowed_deg of the
 // lean's slow part (slow_lean: a bow or a quick sway is the behavior's and stays). Returns the largest rotation made (degrees; 0 if none).
 // Per frame the lean's slow part: the unit trunk direction's per-axis median over the second
@@ -173,7 +173,11 @@ double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
     if (excess <= 0 || axis.norm() < 1e-6) continue;
     const double angle = excess * std::min(1.0, t / ease);
     const Eigen::Matrix3f r = Eigen::AngleAxisf(static_cast<float>(angle * M_PI / 180), axis.normalized()).toRotationMatrix();
-    const Eigen::Vector3f pivot = 0.5f * (m.at(t, h36m::kLAnkle) + m.at(t, h36m::kRAnkle));
+    // About the lower ankle, so the foot that carries the body stays where it stands; blended
+    // smoothly (2 cm scale) where both are down, so the pivot does not jump between the feet.
+    const Eigen::Vector3f l = m.at(t, h36m::kLAnkle), rr = m.at(t, h36m::kRAnkle);
+    const float w = 1.0f / (1.0f + std::exp((l.y() - rr.y()) / 0.02f));
+    const Eigen::Vector3f pivot = w * l + (1 - w) * rr;
     for (int j = 0; j < m.joints(); ++j) m.set(t, j, pivot + r * (m.at(t, j) - pivot));
     most = std::max(most, angle);
   }

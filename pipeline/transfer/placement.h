@@ -27,7 +27,7 @@
 //
 // Upright (scene and in-place): where the body's lean — its trunk direction's median over a second
 // — is further from the up axis than allowed_tilt_deg (the caller passes the source's, lean_deg),
-// that frame is rotated about its ankles' midpoint by the excess (eased in from frame 0 over
+// that frame is rotated about its lower ankle by the excess (eased in from frame 0 over
 // upright_ease_s), so a body that starts leaning on a railing, or that the model makes lean into a
 // walk, does not travel leaning; a bow or a sway faster than the average is the behavior's.
 //
