@@ -133,9 +133,6 @@ double tilt_at(const PoseSequence& m, int64_t t) {
   return d.norm() > 1e-6 ? std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI : 0;
 }
 
-// The upright correction (placement.h): frame t >= 1 rotated about its lower ankle, towards the
-// up axis in the plane of its lean, by min(1, t / ease) of the excess over allowed_deg of the
-// lean's slow part (slow_lean: a bow or a quick sway is the behavior's and stays). Returns the largest rotation made (degrees; 0 if none).
 // Per frame the lean's slow part: the unit trunk direction's per-axis median over the second
 // around it (a bow of a few frames does not move it); zero where the trunk is degenerate.
 std::vector<Eigen::Vector3f> slow_lean(const PoseSequence& m) {
@@ -159,6 +156,10 @@ std::vector<Eigen::Vector3f> slow_lean(const PoseSequence& m) {
   return slow;
 }
 
+// The upright correction (placement.h): frame t >= 1 rotated about its lower ankle, towards the
+// up axis in the plane of its lean, by min(1, t / ease) of the excess over allowed_deg of the
+// lean's slow part (slow_lean: a bow or a quick sway is the behavior's and stays). Returns the
+// largest rotation made (degrees; 0 if none).
 double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
   const int64_t T = m.frames;
   if (T < 2) return 0;
