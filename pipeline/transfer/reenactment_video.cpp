@@ -139,13 +139,15 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
       const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
       appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
       if (const cv::Mat holes = backdrop_->holes(t); !holes.empty()) {
-        // Where the body is not: the pixels the paste left as the backdrop (a little grown).
+        // Inside the holes' box and its ring only (a person-sized part of the frame): where the
+        // body is not, i.e. the pixels the paste left as the backdrop (a little grown).
+        const cv::Rect box = (cv::boundingRect(holes) + cv::Size(28, 28) - cv::Point(14, 14)) & cv::Rect({}, holes.size());
         cv::Mat diff, body;
-        cv::absdiff(f.frame, f.background, diff);
+        cv::absdiff(f.frame(box), f.background(box), diff);
         cv::transform(diff, body, cv::Matx13f(1, 1, 1));
         cv::dilate(body > 0, body, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(7, 7)));
-        const cv::Mat free = body == 0, shown = holes & free;
-        if (cv::countNonZero(shown) >= kShownHolePx) f.shown_hole_contrast = region_contrast(f.frame, shown, 10, free);
+        const cv::Mat free = body == 0, shown = holes(box) & free;
+        if (cv::countNonZero(shown) >= kShownHolePx) f.shown_hole_contrast = region_contrast(f.frame(box), shown, 10, free);
       }
       const cv::Mat s = appearance::draw_stickman(crops[i], S, stick);
       std::vector<cv::Mat> ch;
