@@ -194,11 +194,18 @@ cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight) {
   return out;
 }
 
-double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px, const cv::Mat& allowed) {
-  if (cv::countNonZero(region) == 0) return 0;
+namespace {
+// The pixels within ring_px of `region` and outside it.
+cv::Mat ring_around(const cv::Mat& region, int ring_px) {
   cv::Mat grown;
   cv::dilate(region, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring_px + 1, 2 * ring_px + 1)));
-  cv::Mat ring = grown & ~region;
+  return grown & ~region;
+}
+}  // namespace
+
+double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px, const cv::Mat& allowed) {
+  if (cv::countNonZero(region) == 0) return 0;
+  cv::Mat ring = ring_around(region, ring_px);
   if (!allowed.empty()) ring &= allowed;
   if (cv::countNonZero(ring) == 0) return 0;
   const cv::Scalar a = cv::mean(bgr, region), b = cv::mean(bgr, ring);
@@ -207,10 +214,9 @@ double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px, c
 
 double region_texture_ratio(const cv::Mat& bgr, const cv::Mat& region, int ring_px) {
   if (cv::countNonZero(region) == 0) return 0;
-  cv::Mat grown, grey, lap;
-  cv::dilate(region, grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * ring_px + 1, 2 * ring_px + 1)));
-  const cv::Mat ring = grown & ~region;
+  const cv::Mat ring = ring_around(region, ring_px);
   if (cv::countNonZero(ring) == 0) return 0;
+  cv::Mat grey, lap;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
   cv::Laplacian(grey, lap, CV_32F);
   cv::Scalar m_in, s_in, m_ring, s_ring;

@@ -127,10 +127,15 @@ void plant(PoseSequence& m, double floor_y, const PlacementOptions& o) {
     }
 }
 
+// A unit vector's angle to the up axis (y), degrees.
+double angle_to_up_deg(const Eigen::Vector3f& unit) {
+  return std::acos(std::clamp(double(unit.y()), -1.0, 1.0)) * 180 / M_PI;
+}
+
 // The trunk's angle to the up axis on frame t (degrees; 0 for a degenerate trunk).
 double tilt_at(const PoseSequence& m, int64_t t) {
   const Eigen::Vector3f d = m.at(t, h36m::kThorax) - m.at(t, h36m::kPelvis);
-  return d.norm() > 1e-6 ? std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI : 0;
+  return d.norm() > 1e-6 ? angle_to_up_deg(d.normalized()) : 0;
 }
 
 // Per frame the lean's slow part: the unit trunk direction's per-axis median over the second
@@ -169,7 +174,7 @@ double straighten(PoseSequence& m, double allowed_deg, double ease_s) {
   for (int64_t t = 1; t < T; ++t) {
     const Eigen::Vector3f slow = lean[t];
     if (slow.norm() < 1e-6) continue;
-    const double excess = std::acos(std::clamp(double(slow.y()), -1.0, 1.0)) * 180 / M_PI - allowed_deg;
+    const double excess = angle_to_up_deg(slow) - allowed_deg;
     const Eigen::Vector3f axis = slow.cross(Eigen::Vector3f::UnitY());
     if (excess <= 0 || axis.norm() < 1e-6) continue;
     const double angle = excess * std::min(1.0, t / ease);
@@ -249,7 +254,7 @@ double lean_deg(const PoseSequence& seq) {
   double sum = 0;
   int64_t n = 0;
   for (const Eigen::Vector3f& l : slow_lean(seq))
-    if (l.norm() > 1e-6) sum += std::acos(std::clamp(double(l.y()), -1.0, 1.0)) * 180 / M_PI, ++n;
+    if (l.norm() > 1e-6) sum += angle_to_up_deg(l), ++n;
   return n > 0 ? sum / n : 0;
 }
 
@@ -260,7 +265,7 @@ double trunk_tilt_deg(const PoseSequence& seq) {
     if (!seq.is_valid(t)) continue;
     const Eigen::Vector3f d = seq.at(t, h36m::kThorax) - seq.at(t, h36m::kPelvis);
     if (d.norm() < 1e-6) continue;
-    sum += std::acos(std::clamp(double(d.normalized().y()), -1.0, 1.0)) * 180 / M_PI, ++n;
+    sum += angle_to_up_deg(d.normalized()), ++n;
   }
   return n > 0 ? sum / n : 0;
 }
