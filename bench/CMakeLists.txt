@@ -24,7 +24,7 @@ add_executable(side_bench side_bench.cpp)
 target_link_libraries(side_bench PRIVATE reenact_pose)
 
 add_executable(up_check up_check.cpp)
-target_link_libraries(up_check PRIVATE reenact_io ${OpenCV_LIBS})
+target_link_libraries(up_check PRIVATE reenact_pose ${OpenCV_LIBS})
 
 add_executable(focal_check focal_check.cpp)
 target_link_libraries(focal_check PRIVATE reenact_pose)

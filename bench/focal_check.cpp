@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "io/npz.h"
+#include "bench/pets09.h"
 #include "pose/lifting.h"
 
 using namespace reenact;
@@ -48,31 +49,6 @@ double angle_deg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 // Up in camera axes (x right, y down, z away) of a LiftedCamera.
 Eigen::Vector3d up_in_camera(const pose::LiftedCamera& cam) { return cam.up_from_camera.transpose() * Eigen::Vector3d::UnitY(); }
 
-struct Calibration {
-  Eigen::Matrix3d K;
-  Eigen::Vector3d up;  // world +Z in camera axes
-};
-
-Calibration pets09_view001() {
-  Eigen::Matrix<double, 3, 4> P;
-  P << 0.000092758253702, -0.000079086639724, -0.000015319476449, 1.248195750930406,  //
-      -0.000009234442978, 0.000001295124261, -0.000122402299869, 0.622898830135874,    //
-      0.000000077919286, 0.000000055889203, -0.000000028372202, 0.003546929854700;
-  P *= 1e7;
-  const Eigen::Matrix3d M = P.leftCols<3>();
-  // M = K R with K upper triangular: K K^T = M M^T; a Cholesky factor of the reversed matrix, reversed.
-  Eigen::Matrix3d J = Eigen::Matrix3d::Zero();
-  J(0, 2) = J(1, 1) = J(2, 0) = 1;
-  const Eigen::Matrix3d L = Eigen::LLT<Eigen::Matrix3d>(J * M * M.transpose() * J).matrixL();
-  Calibration c;
-  c.K = J * L * J;
-  c.K /= c.K(2, 2);
-  const Eigen::Matrix3d R = c.K.inverse() * M / (c.K.inverse() * M).row(2).norm();
-  c.up = R.col(2).normalized() * (R.determinant() < 0 ? -1 : 1);
-  if (c.up.y() > 0) c.up = -c.up;  // a camera above the ground: up points to the image top (y < 0)
-  return c;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -98,7 +74,7 @@ int main(int argc, char** argv) {
                 cam.focal_px, fov_deg(cam.focal_px, width), e.focal_px, e.low_px, e.high_px, e.path_tilt_range_deg,
                 e.note.c_str());
     if (!pets) continue;
-    const Calibration truth = pets09_view001();
+    const bench::Calibration truth = bench::pets09_view001();
     pose::LiftOptions assumed;
     assumed.estimate_focal = false;
     const pose::LiftedCamera fixed = pose::estimate_camera(frames, width, height, assumed);

@@ -20,6 +20,6 @@ target_sources(reenact_pose PRIVATE
 target_sources(reenact_pose PRIVATE anchors.cpp detection.cpp roi.cpp landmarks.cpp one_euro.cpp h36m_from_blazepose.cpp)
 # Lifting, models, tracker, smoothing, the side decision, whole-video track (pose/lifting.h, pose_models.h,
 # tracker.h, pose_smoother.h, sides.h, pose_track.h).
-target_sources(reenact_pose PRIVATE lifting.cpp pose_models.cpp tracker.cpp pose_smoother.cpp sides.cpp pose_track.cpp pose_config.cpp video_track.cpp)
+target_sources(reenact_pose PRIVATE lifting.cpp scene_verticals.cpp pose_models.cpp tracker.cpp pose_smoother.cpp sides.cpp pose_track.cpp pose_config.cpp video_track.cpp)
 # Person matte from the RVM model (pose/matting.h).
 target_sources(reenact_pose PRIVATE matting.cpp)

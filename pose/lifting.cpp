@@ -325,7 +325,8 @@ FocalEstimate estimate_focal_from_floor(const std::vector<LiftInput>& frames, in
   return est;
 }
 
-LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, int height, const LiftOptions& options) {
+LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, int height, const LiftOptions& options,
+                             const std::vector<SceneSegment>& scene) {
   options.validate();
   LiftedCamera cam;
   cam.width = width;
@@ -344,18 +345,30 @@ LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, in
       if (cam.focal_estimate.determined) cam.focal_px = cam.focal_estimate.focal_px, cam.focal_source = "floor";
     }
   }
-  // Up in camera axes (camera y points down): the floor's normal where still feet are seen.
+  // Up in camera axes (camera y points down): the floor's normal where still feet are seen; else
+  // the scene's verticals; else the trunk. The verticals (or the trunk) also decide what feet side
+  // by side leave open.
   const Eigen::Vector3d trunk = trunk_up(frames);
-  Eigen::Vector3d up = trunk;
-  const FloorFit floor = fit_floor(floor_samples(frames, cam.focal_px, cam.principal_px), trunk);
+  if (options.scene_verticals)
+    cam.verticals = vertical_direction(scene, cam.focal_px, cam.principal_px, width);
+  else
+    cam.verticals.note = "switched off (lifting.scene_verticals)";
+  const Eigen::Vector3d prior = cam.verticals.found ? cam.verticals.up : trunk;
+  Eigen::Vector3d up = prior;
+  cam.up_source = cam.verticals.found ? "verticals" : "trunk";
+  const FloorFit floor = fit_floor(floor_samples(frames, cam.focal_px, cam.principal_px), prior);
   cam.floor_vectors = floor.vectors;
   cam.up_residual_deg = floor.residual_deg;
-  // Floor vectors that disagree (a moving camera makes feet look still or moving at random): the trunk.
-  if (floor.vectors >= kMinFloorVectors && floor.residual_deg <= kMaxFloorResidual_deg) {
+  // Floor vectors that disagree (a moving camera makes feet look still or moving at random): not used.
+  if (usable(floor)) {
     up = floor.normal;
-    cam.up_source = floor.spans_floor ? "feet" : "feet+trunk";
-    cam.lean_deg = std::acos(std::clamp(up.dot(trunk), -1.0, 1.0)) * 180.0 / M_PI;
+    cam.up_source = floor.spans_floor ? "feet" : cam.verticals.found ? "feet+verticals" : "feet+trunk";
   }
+  auto angle = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::acos(std::clamp(a.dot(b), -1.0, 1.0)) * 180.0 / M_PI;
+  };
+  if (cam.up_source != "trunk") cam.lean_deg = angle(up, trunk);
+  if (cam.verticals.found) cam.up_to_verticals_deg = angle(up, cam.verticals.up);
   // Camera axes (x right, y down, z away) -> output (x right, y up, z toward the camera) is a flip
   // of y and z; then tilt so that the measured up becomes +y.
   const Eigen::Matrix3d flip = Eigen::Vector3d(1, -1, -1).asDiagonal();

@@ -16,7 +16,10 @@
 // side, never a step: source "feet+trunk"), the trunk (hip centre → shoulder centre, averaged)
 // decides the direction along it; without still feet (fewer than kMinFloorVectors), or when the
 // floor vectors do not lie in one plane (RMS angle above 8°: a moving camera), up is the trunk's
-// alone (source "trunk"). The
+// alone (source "trunk"). Where the scene's own vertical edges meet in a vanishing point
+// (pose/scene_verticals.h: walls, pillars, door frames), that direction replaces the trunk in both
+// cases: source "verticals", or "feet+verticals" (feet side by side decide the tilt along their line,
+// the scene the rest); it is not used against a measured floor, only reported (its angle to it). The
 // trunk leans (walking, bowing), the floor does not: on a walk leaning 21°, the trunk-only up was
 // off by about as much. Reported: which was used, the floor vectors' RMS angle to the floor
 // (residual) and the angle between floor normal and trunk (the mean lean). The output frame is the
@@ -47,6 +50,8 @@
 #include <string>
 #include <vector>
 
+#include "pose/scene_verticals.h"
+
 namespace reenact::pose {
 
 // The landmarks of one frame that lifting needs (33 BlazePose body landmarks).
@@ -60,6 +65,7 @@ struct LiftOptions {
   double focal_px = 0.0;              // > 0: given; 0 = estimated, else from horizontal_fov_deg
   double horizontal_fov_deg = 60.0;   // assumed lens when focal_px is neither given nor estimated
   bool estimate_focal = true;         // from metadata or the floor (false: horizontal_fov_deg as given)
+  bool scene_verticals = true;        // the scene's vertical edges may give up where the feet do not
   double metadata_focal_px = 0.0;     // from the video's container (io::VideoReader::metadata_focal_px), 0 = none
   void validate() const;              // Error(kConfig)
 };
@@ -93,10 +99,12 @@ struct LiftedCamera {
   int width = 0, height = 0;
   Eigen::Matrix3d up_from_camera = Eigen::Matrix3d::Identity();
   // How "up" was found (see above).
-  std::string up_source = "trunk";  // "feet" (the floor), "feet+trunk" or "trunk"
+  std::string up_source = "trunk";  // "feet" (the floor), "feet+verticals", "feet+trunk", "verticals" or "trunk"
   int floor_vectors = 0;            // still-foot vectors used
   double up_residual_deg = 0.0;     // RMS angle of the floor vectors to the floor found (0 without any)
-  double lean_deg = 0.0;            // angle between the floor normal and the mean trunk direction
+  double lean_deg = 0.0;            // angle between the up found (not the trunk's) and the mean trunk direction
+  SceneVerticals verticals;         // the scene's vertical vanishing direction (found or why not)
+  double up_to_verticals_deg = -1;  // angle between the up used and the verticals' (-1: none found)
 
   // Pixel of an output-frame point (for projecting a 3D sequence back into the video).
   Eigen::Vector2d project(const Eigen::Vector3d& output_point) const;
@@ -109,8 +117,10 @@ Eigen::Vector3d solve_translation(const LiftInput& frame, double focal_px, const
 inline constexpr int kMinFloorVectors = 50;
 
 // Camera intrinsics from the options, and the up direction from the frames: every frame of the
-// video in order (a frame without a pose has an empty world_m), for the feet's stillness.
-LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, int height, const LiftOptions& options);
+// video in order (a frame without a pose has an empty world_m), for the feet's stillness, and the
+// scene's near-vertical edges (scene_segments of a few of its frames; empty: none looked for).
+LiftedCamera estimate_camera(const std::vector<LiftInput>& frames, int width, int height, const LiftOptions& options,
+                             const std::vector<SceneSegment>& scene = {});
 
 // The 33 landmarks of a frame in the output frame: metres, y up, camera at the origin.
 std::vector<Eigen::Vector3f> lift_frame(const LiftInput& frame, const LiftedCamera& camera);

@@ -35,6 +35,7 @@ PoseConfig read_pose_config(const std::string& path) {
     in.read("focal_px", c.lifting.focal_px);
     in.read("horizontal_fov_deg", c.lifting.horizontal_fov_deg);
     in.read("estimate_focal", c.lifting.estimate_focal);
+    in.read("scene_verticals", c.lifting.scene_verticals);
     in.reject_unknown();
   }
   top.reject_unknown();
@@ -52,12 +53,12 @@ std::string settings_text(const PoseConfig& c) {
   auto euro = [](const OneEuroOptions& e) { return fmt::format("{:.9g}/{:.9g}/{:.9g}", e.min_cutoff_hz, e.beta, e.derivative_cutoff_hz); };
   const LiftOptions& l = c.lifting;
   return fmt::format("det={:.9g} pose={:.9g} refine={} seg={} smooth={} lm={} aux={} world={} person={}/{}/{:.9g},{:.9g} "
-                     "sides={}/{:.9g}/{:.9g} tile={} | focal={:.9g} fov={:.9g} estimate={} metadata={:.9g}",
+                     "sides={}/{:.9g}/{:.9g} tile={} | focal={:.9g} fov={:.9g} estimate={} metadata={:.9g} verticals={}",
                      t.min_detection_score, t.min_pose_score, t.refine_with_heatmap, t.segmentation, t.smoothing,
                      euro(t.landmark_filter), euro(t.aux_filter), euro(t.world_filter), static_cast<int>(t.person),
                      t.person_index, t.near_px.x(), t.near_px.y(), t.keep_sides, t.side_override_cost,
                      t.side_jump_margin, t.tile_px, l.focal_px, l.horizontal_fov_deg, l.estimate_focal,
-                     l.metadata_focal_px);
+                     l.metadata_focal_px, l.scene_verticals);
 }
 
 }  // namespace reenact::pose

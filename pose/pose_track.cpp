@@ -12,7 +12,7 @@ int64_t PoseTrack::found() const {
 }
 
 PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, double fps, const std::string& source,
-                         const PoseConfig& config) {
+                         const PoseConfig& config, const std::vector<SceneSegment>& scene) {
   PoseTrack track;
   track.sides = finish_track(frames, config.tracker);
   std::vector<LiftInput> inputs(frames.size());
@@ -34,7 +34,7 @@ PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, d
   if (found == 0)
     throw Error(ErrorCode::kNoPerson, "no person found in '" + source + "' (" + std::to_string(frames.size()) +
                                           " frames); is a whole person visible? For small people try --tiles 256");
-  track.camera = estimate_camera(inputs, width, height, config.lifting);  // every frame, in order
+  track.camera = estimate_camera(inputs, width, height, config.lifting, scene);  // every frame, in order
   track.body = PoseSequence(Skeleton::h36m17(), fps, static_cast<int64_t>(frames.size()));
   track.body.valid.assign(frames.size(), 0);
   track.body.source = source;
@@ -114,6 +114,11 @@ io::NpzArchive track_to_npz(const PoseTrack& track) {
                                                       e.path_tilt_range_deg}, {5}));
   npz.set("camera_focal_note", NpyArray::string(e.note));
   npz.set("camera_floor_vectors", NpyArray::scalar(track.camera.floor_vectors));
+  const SceneVerticals& v = track.camera.verticals;
+  npz.set("camera_verticals", NpyArray::doubles({double(v.found), v.up.x(), v.up.y(), v.up.z(), double(v.segments),
+                                                 double(v.inliers), v.spread, v.residual_deg, v.uncertainty_deg,
+                                                 track.camera.up_to_verticals_deg}, {10}));
+  npz.set("camera_verticals_note", NpyArray::string(v.note));
   const SideReport& sr = track.sides;
   std::vector<double> sides = {double(sr.swapped_frames), double(sr.swapped[0]), double(sr.swapped[1]),
                                double(sr.swapped[2]), double(sr.depth_mirrored_frames)};
@@ -176,6 +181,15 @@ PoseTrack track_from_npz(const io::NpzArchive& npz) {
     if (e.size() == 5)
       c.focal_estimate = {e[0] != 0, e[1], e[2], e[3], e[4], npz.get("camera_focal_note").to_strings().at(0)};
     c.floor_vectors = static_cast<int>(npz.get("camera_floor_vectors").to_scalar());
+  }
+  if (npz.has("camera_verticals")) {  // likewise
+    const std::vector<double> v = npz.get("camera_verticals").to_doubles();
+    if (v.size() == 10) {
+      SceneVerticals& s = c.verticals;
+      s.found = v[0] != 0, s.up = {v[1], v[2], v[3]}, s.segments = static_cast<int>(v[4]), s.inliers = static_cast<int>(v[5]);
+      s.spread = v[6], s.residual_deg = v[7], s.uncertainty_deg = v[8], c.up_to_verticals_deg = v[9];
+      s.note = npz.get("camera_verticals_note").to_strings().at(0);
+    }
   }
   if (npz.has("sides_report")) {
     const std::vector<double> s = npz.get("sides_report").to_doubles();

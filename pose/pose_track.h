@@ -14,8 +14,10 @@
 //   sides_swapped    int32   [T]         what reenact undid of the landmark model's output (pose/sides.h):
 //                                        1 trunk, 2 arms, 4 legs labels swapped; 8 depth mirrored
 //   camera_focal_px, camera_principal_px [2], camera_up_from_camera [3, 3], image_size [2],
-//   camera_focal_source ("given" | "given fov" | "metadata" | "floor" | "assumed"), camera_up_source ("feet" | "feet+trunk" | "trunk"),
-//   camera_up_residual_deg, camera_lean_deg (pose/lifting.h)
+//   camera_focal_source ("given" | "given fov" | "metadata" | "floor" | "assumed"), camera_up_source ("feet" | "feet+verticals" | "feet+trunk" | "verticals" | "trunk"),
+//   camera_up_residual_deg, camera_lean_deg, camera_verticals [10] (found, up x y z in camera axes,
+//   segments, inliers, spread, residual deg, uncertainty deg, angle to the up used), camera_verticals_note
+//   (pose/lifting.h, pose/scene_verticals.h)
 // so that the 3D sequence projects back into the video: pixel = K · (R^T · X) (LiftedCamera).
 //
 //   PoseTrack track = assemble_track(std::move(frames), width, height, fps, "walk.mp4", config);
@@ -41,10 +43,11 @@ struct PoseTrack {
   int64_t found() const;
 };
 
-// finish_track (sides, smoothing) with config.tracker, then lifting with config.lifting.
+// finish_track (sides, smoothing) with config.tracker, then lifting with config.lifting (`scene`:
+// near-vertical edges of a few frames, the person left out, for the up direction).
 // Error(kNoPerson) naming the source when no frame has a person.
 PoseTrack assemble_track(std::vector<FramePose> frames, int width, int height, double fps, const std::string& source,
-                         const PoseConfig& config);
+                         const PoseConfig& config, const std::vector<SceneSegment>& scene = {});
 io::NpzArchive track_to_npz(const PoseTrack& track);
 // The track track_to_npz wrote (landmarks, scores, camera, body; not the tracker's raw landmarks
 // or masks). Error(kInput) naming the file when arrays are missing or do not match.

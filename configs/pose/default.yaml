@@ -36,3 +36,6 @@ lifting:
                              # walk on (needs a camera looking down at a walk towards or away from it;
                              # reported as focal_source in --json); false = horizontal_fov_deg as given
   horizontal_fov_deg: 60     # lens assumed where nothing estimates it: a common phone / webcam field of view
+  scene_verticals: true      # where the feet do not measure the floor, "up" from the scene's vertical edges
+                             # (walls, pillars, door frames) rather than the person's trunk (reported as
+                             # up.source "verticals" / "feet+verticals" in --json); false = the trunk

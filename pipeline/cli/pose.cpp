@@ -18,6 +18,7 @@
 #include "io/core/error.h"
 #include "io/video/video_reader.h"
 #include "io/video/video_writer.h"
+#include "pipeline/cli/camera_json.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/process/file_output.h"
 #include "pipeline/process/interrupt.h"
@@ -116,6 +117,8 @@ nlohmann::json sides_json(const pose::SideReport& r) {
           {"output", c(r.output)}};
 }
 
+}  // namespace
+
 // Where the focal length came from, and the floor's estimate where it was tried (pose/lifting.h).
 nlohmann::json focal_json(const pose::LiftedCamera& cam) {
   const double fov = 2 * std::atan(0.5 * cam.width / cam.focal_px) * 180 / M_PI;
@@ -126,6 +129,18 @@ nlohmann::json focal_json(const pose::LiftedCamera& cam) {
                            {"high_px", e.high_px}, {"path_tilt_range_deg", e.path_tilt_range_deg}, {"note", e.note}};
   return j;
 }
+
+nlohmann::json up_json(const pose::LiftedCamera& cam) {
+  const pose::SceneVerticals& v = cam.verticals;
+  nlohmann::json verticals = {{"found", v.found}, {"segments", v.segments}, {"inliers", v.inliers},
+                              {"spread", v.spread}, {"residual_deg", v.residual_deg},
+                              {"uncertainty_deg", v.uncertainty_deg}, {"note", v.note}};
+  if (cam.up_to_verticals_deg >= 0) verticals["angle_to_up_deg"] = cam.up_to_verticals_deg;
+  return {{"source", cam.up_source}, {"floor_vectors", cam.floor_vectors}, {"residual_deg", cam.up_residual_deg},
+          {"lean_deg", cam.lean_deg}, {"verticals", verticals}};
+}
+
+namespace {
 
 int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
   check_output_folder(o.out);
@@ -187,9 +202,7 @@ int run_pose(const PoseCliOptions& o, const GlobalOptions& global) {
                                   {"focal", focal_json(track.camera)},
                                   {"model", track.landmark_model},
                                   {"sides", sides_json(track.sides)},
-                                  {"up", {{"source", track.camera.up_source}, {"floor_vectors", track.camera.floor_vectors},
-                                          {"residual_deg", track.camera.up_residual_deg},
-                                          {"lean_deg", track.camera.lean_deg}}},
+                                  {"up", up_json(track.camera)},
                                   {"video_integrity", {{"frames_expected", integrity.frames_expected},
                                                        {"frames_decoded", integrity.frames_decoded},
                                                        {"truncated", integrity.truncated()},

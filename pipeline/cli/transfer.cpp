@@ -29,6 +29,7 @@
 #include "io/mocap/motion_file.h"
 #include "io/video/video_info.h"
 #include "io/video/video_writer.h"
+#include "pipeline/cli/camera_json.h"
 #include "pipeline/cli/commands.h"
 #include "pipeline/process/file_output.h"
 #include "pipeline/process/interrupt.h"
@@ -536,7 +537,8 @@ json common_summary(const ReenactCliOptions& o, const TrackedVideo& target, int6
           {"target", {{"video", target.video}, {"frames", target.joints.size()}, {"fps", target.fps},
                       {"cached", target.from_cache}, {"plate_hole_fraction", target.plate_hole_fraction},
                       {"plate_hole_contrast", target.plate_hole_contrast}, {"plate_hole_detail", target.plate_hole_detail},
-                      {"camera", camera_json(target.camera_motion, Backdrop::mode_for(target))}}},
+                      {"camera", camera_json(target.camera_motion, Backdrop::mode_for(target))},
+                      {"up", up_json(target.camera)}}},
           {"behavior_model", o.behavior_model}};
 }
 

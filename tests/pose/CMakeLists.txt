@@ -5,7 +5,7 @@ target_compile_definitions(test_pose PRIVATE REENACT_SOURCE_DIR="${CMAKE_SOURCE_
 # Graph runner vs TF.js references in tests/pose/data (scripts/tfjs/reference.js).
 target_sources(test_pose PRIVATE graph_model_test.cpp)
 # Lifting against synthetic cameras with known translation and tilt.
-target_sources(test_pose PRIVATE lifting_test.cpp)
+target_sources(test_pose PRIVATE lifting_test.cpp scene_verticals_test.cpp)
 # Pose maths against hand-computed values (anchors, detection, ROI, landmarks, One-Euro, H36M mapping).
 target_sources(test_pose PRIVATE anchors_test.cpp detection_test.cpp roi_test.cpp landmarks_test.cpp one_euro_test.cpp h36m_from_blazepose_test.cpp)
 # The whole stage on the real videos and images (slow: decodes and tracks ~2,100 frames).

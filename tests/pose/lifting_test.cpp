@@ -166,6 +166,25 @@ TEST(Lifting, UpComesFromTheFeetWhenTheTrunkLeans) {
   EXPECT_EQ(trunk.up_source, "trunk");
   const Eigen::Vector3d trunk_up = trunk.up_from_camera.transpose() * Eigen::Vector3d::UnitY();
   EXPECT_GT(std::acos(std::clamp(trunk_up.dot(truth), -1.0, 1.0)) * 180 / M_PI, 15.0);
+  // With the scene's vertical edges (door frames and pillars 3-9 m away, 2.5 m tall, across the
+  // picture) the scene decides, not the leaning trunk.
+  std::vector<SceneSegment> scene;
+  for (int k = 0; k < 10; ++k) {
+    const Eigen::Vector3d bottom(-3.0 + 0.65 * k, 1.0, 3.0 + 0.6 * k), top = bottom - Eigen::Vector3d(0, 2.5, 0);
+    auto px = [&](const Eigen::Vector3d& floor_frame) {
+      const Eigen::Vector3d q = tilt * floor_frame;
+      return Eigen::Vector2d(c.x() + f * q.x() / q.z(), c.y() + f * q.y() / q.z());
+    };
+    scene.push_back({px(bottom), px(top)});
+  }
+  const LiftedCamera seen = estimate_camera(frames, width, height, {}, scene);
+  EXPECT_EQ(seen.up_source, "verticals");
+  const Eigen::Vector3d seen_up = seen.up_from_camera.transpose() * Eigen::Vector3d::UnitY();
+  EXPECT_LT(std::acos(std::clamp(seen_up.dot(truth), -1.0, 1.0)) * 180 / M_PI, 0.5);
+  EXPECT_NEAR(seen.lean_deg, 20.0, 1.5);
+  LiftOptions off;
+  off.scene_verticals = false;
+  EXPECT_EQ(estimate_camera(frames, width, height, off, scene).up_source, "trunk");
 }
 
 }  // namespace
