@@ -34,6 +34,12 @@ TEST(PoseCli, WritesTrackAndOverlay) {
   EXPECT_NEAR(summary["focal"]["horizontal_fov_deg"].get<double>(), 60.0, 1e-9);
   EXPECT_FALSE(summary["focal"]["floor_estimate"]["determined"].get<bool>());
   EXPECT_FALSE(summary["focal"]["floor_estimate"]["note"].get<std::string>().empty());
+  // Nor do his feet, side by side, measure the floor: up comes from the room's vertical edges (the
+  // windows, the wall's corners), not from his trunk, which the landmarks lean 8° towards the camera.
+  EXPECT_EQ(summary["up"]["source"], "verticals") << summary["up"].dump();
+  EXPECT_TRUE(summary["up"]["verticals"]["found"].get<bool>());
+  EXPECT_GE(summary["up"]["verticals"]["inliers"].get<int>(), 20);
+  EXPECT_GT(summary["up"]["lean_deg"].get<double>(), 4.0);
   const PoseSequence body = load_pose_sequence(out);
   EXPECT_EQ(body.frames, 40);
   EXPECT_EQ(body.joints(), 17);
