@@ -105,19 +105,37 @@ void NativeEvalOptions::validate() const {
   detail.validate();
 }
 
-double sharpness_ratio(const cv::Mat& pred, const cv::Mat& truth, const cv::Mat& region) {
+double laplacian_variance(const cv::Mat& bgr, const cv::Mat& region) {
   if (cv::countNonZero(region) == 0) return kNaN;
-  auto laplacian_variance = [&region](const cv::Mat& bgr) {
-    cv::Mat grey, lap;
-    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-    grey.convertTo(grey, CV_32F);
-    cv::Laplacian(grey, lap, CV_32F, 1);
-    cv::Scalar mean, sd;
-    cv::meanStdDev(lap, mean, sd, region);
-    return sd[0] * sd[0];
-  };
-  const double t = laplacian_variance(truth);
-  return t > 1e-9 ? laplacian_variance(pred) / t : kNaN;
+  cv::Mat grey, lap;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(grey, CV_32F);
+  cv::Laplacian(grey, lap, CV_32F, 1);
+  cv::Scalar mean, sd;
+  cv::meanStdDev(lap, mean, sd, region);
+  return sd[0] * sd[0];
+}
+
+double sharpness_ratio(const cv::Mat& pred, const cv::Mat& truth, const cv::Mat& region) {
+  const double t = laplacian_variance(truth, region);
+  return t > 1e-9 ? laplacian_variance(pred, region) / t : kNaN;
+}
+
+double sharpness_against(const cv::Mat& rendered_bgr, const cv::Mat& rendered_alpha, const NativeReference& ref,
+                         double erode_px) {
+  if (ref.mask.empty() || rendered_bgr.empty()) return kNaN;
+  const int side = ref.frame.cols;
+  cv::Mat bgr, alpha;
+  const int interp = side < rendered_bgr.cols ? cv::INTER_AREA : cv::INTER_LINEAR;
+  cv::resize(rendered_bgr, bgr, cv::Size(side, side), 0, 0, interp);
+  cv::resize(rendered_alpha, alpha, cv::Size(side, side), 0, 0, interp);
+  const int e = std::max(1, static_cast<int>(std::lround(erode_px)));
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * e + 1, 2 * e + 1));
+  cv::Mat in_render, in_ref;
+  cv::erode(alpha >= 128, in_render, kernel);
+  cv::erode(ref.mask >= 128, in_ref, kernel);
+  const double r = laplacian_variance(ref.frame, in_ref);
+  return r > 1e-9 ? laplacian_variance(bgr, in_render) / r : kNaN;
 }
 
 CropBox pixel_box(const CropBox& box) {

@@ -78,6 +78,15 @@ std::string to_json(const std::vector<NativeScores>& rows, const NativeEvalOptio
 // var(Laplacian) of pred's grey image over truth's, inside region (CV_8U, non-zero); NaN if the
 // region is empty or the truth is flat there. pred, truth: CV_8UC3 of one size.
 double sharpness_ratio(const cv::Mat& pred, const cv::Mat& truth, const cv::Mat& region);
+// var(Laplacian) of a CV_8UC3 image's grey values inside region (CV_8U, non-zero); NaN if empty.
+double laplacian_variance(const cv::Mat& bgr, const cv::Mat& region);
+
+// Without a truth (a transfer): the rendered person (`rendered` at native size, its alpha) against
+// the target person as their own video shows them (`reference`: its box and mask), at the
+// reference's scale, each inside its alpha / mask eroded by `erode_px` (scaled like the box): 1 =
+// as sharp as the video. NaN without a reference mask or where either region is empty.
+double sharpness_against(const cv::Mat& rendered_bgr, const cv::Mat& rendered_alpha, const NativeReference& reference,
+                         double erode_px);
 
 // box with its corner on whole pixels and side round(side_px): cropping it at its side copies pixels.
 CropBox pixel_box(const CropBox& box);

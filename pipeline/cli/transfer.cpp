@@ -403,6 +403,10 @@ struct RenderJob {
   // mean contrast there (Compositor::shown_hole_contrast).
   int64_t shown_hole_frames = 0;
   double shown_hole_contrast = 0;
+  // ... and the rendered person's mean sharpness against the target video's (Compositor::sharpness;
+  // -1 without detail references) over how many frames.
+  int64_t sharpness_frames = 0;
+  double sharpness = -1;
 };
 
 // The target's camera motion for --json and run.json: how the output was composited and why.
@@ -513,11 +517,13 @@ cv::Size render_and_encode(RenderJob& job, Timings& timings, std::optional<Debug
   encode_s += std::chrono::duration<double>(Clock::now() - tc).count();
   timings.add("render_encode", t0);
   double network = 0, composite = 0;
-  double shown = 0;
+  double shown = 0, sharp = 0;
   for (const Compositor& c : comps) {
     network += c.network_seconds(), composite += c.composite_seconds();
     shown += c.shown_hole_contrast() * c.shown_hole_frames(), job.shown_hole_frames += c.shown_hole_frames();
+    if (c.sharpness_frames() > 0) sharp += c.sharpness() * c.sharpness_frames(), job.sharpness_frames += c.sharpness_frames();
   }
+  job.sharpness = job.sharpness_frames > 0 ? sharp / job.sharpness_frames : -1;
   job.shown_hole_contrast = job.shown_hole_frames > 0 ? shown / job.shown_hole_frames : 0;
   timings.detail("render_network", network);
   timings.detail("composite", composite);
@@ -719,6 +725,8 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   }
   summary["windows"] = windows;
   summary["appearance"] = appearance_info;
+  if (job.sharpness_frames > 0)  // 1 = the rendered person as sharp as the target's own video shows them
+    summary["appearance"]["sharpness_vs_target"] = {{"mean", job.sharpness}, {"frames", job.sharpness_frames}};
   summary["placement"] = placement;
   summary["start"] = start_info;
   if (debug) debug->set_placement(placement_plot(placements.front()));

@@ -9,6 +9,7 @@
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "appearance/native_evaluation.h"
 #include "io/core/error.h"
 #include "io/core/motion.h"
 #include "pipeline/transfer/clean_plate.h"
@@ -138,6 +139,10 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
           references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
       const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
       appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
+      if (ref) {  // the outline is the compositor's, not texture: eroded as evaluate_native does
+        const double s = appearance::sharpness_against(big.bgr, big.alpha, *ref, 2.0 * ref->frame.cols / S);
+        if (std::isfinite(s)) f.sharpness = s;
+      }
       if (const cv::Mat holes = backdrop_->holes(t); !holes.empty()) {
         // Inside the holes' box and its ring only (a person-sized part of the frame): where the
         // body is not, i.e. the pixels the paste left as the backdrop (a little grown).
@@ -159,6 +164,8 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
   });
   for (const ComposedFrame& f : out)
     if (f.shown_hole_contrast >= 0) shown_contrast_sum_ += f.shown_hole_contrast, ++shown_frames_;
+  for (const ComposedFrame& f : out)
+    if (f.sharpness >= 0) sharp_sum_ += f.sharpness, ++sharp_frames_;
   composite_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   return out;
 }

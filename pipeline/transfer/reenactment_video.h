@@ -67,6 +67,9 @@ struct ComposedFrame {
   // region_contrast (grey levels) of the region less the pasted body against its ring less the
   // body; -1 where the frame shows less than Compositor::kShownHolePx of it.
   double shown_hole_contrast = -1;
+  // The rendered person's sharpness against the target video's own (appearance::sharpness_against,
+  // with the detail's nearest reference); -1 without references.
+  double sharpness = -1;
 };
 
 class Compositor {
@@ -89,10 +92,13 @@ class Compositor {
   double shown_hole_contrast() const { return shown_frames_ > 0 ? shown_contrast_sum_ / shown_frames_ : 0; }
   int64_t shown_hole_frames() const { return shown_frames_; }
   static constexpr int kShownHolePx = 400;
+  // Over the frames composed so far with a reference: their mean sharpness and how many they are.
+  double sharpness() const { return sharp_frames_ > 0 ? sharp_sum_ / sharp_frames_ : -1; }
+  int64_t sharpness_frames() const { return sharp_frames_; }
 
  private:
-  double network_s_ = 0, composite_s_ = 0, shown_contrast_sum_ = 0;
-  int64_t shown_frames_ = 0;
+  double network_s_ = 0, composite_s_ = 0, shown_contrast_sum_ = 0, sharp_sum_ = 0;
+  int64_t shown_frames_ = 0, sharp_frames_ = 0;
   std::shared_ptr<appearance::Renderer> renderer_;
   std::shared_ptr<Backdrop> backdrop_;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references_;

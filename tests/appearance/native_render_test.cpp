@@ -79,6 +79,27 @@ TEST(NativeRender, SharpnessIsCalibratedOnARealFrame) {
   EXPECT_TRUE(std::isnan(sharpness_ratio(frame, frame, cv::Mat::zeros(frame.size(), CV_8U))));
 }
 
+// Without a truth (a transfer): the rendered person against the target's own frame. Her own box
+// again, at twice the size, is as sharp as the reference; the same brought down to 128² and back
+// up (what the transfer pasted before the detail) is not.
+TEST(NativeRender, SharpnessAgainstTheTargetsOwnFrame) {
+  const cv::Mat frame = video_frame("videos/ubc_fashion/91-3003CN5S.mp4", 90);
+  const cv::Rect box(80, 150, 800, 800);
+  NativeReference ref;
+  cv::resize(frame(box), ref.frame, cv::Size(400, 400), 0, 0, cv::INTER_AREA);
+  ref.mask = cv::Mat::zeros(400, 400, CV_8U);
+  ref.mask(cv::Rect(130, 0, 140, 400)).setTo(255);  // her body, roughly: the middle of the box
+  const cv::Mat alpha = cv::Mat::zeros(800, 800, CV_8U);
+  alpha(cv::Rect(260, 0, 280, 800)).setTo(255);
+  const double same = sharpness_against(frame(box).clone(), alpha, ref, 4);
+  const double soft = sharpness_against(scaled_and_back(frame(box).clone(), 128.0 / 800), alpha, ref, 4);
+  std::printf("sharpness against her own frame: the same pixels %.3f, through 128 px %.3f\n", same, soft);
+  EXPECT_NEAR(same, 1.0, 0.05);
+  EXPECT_LT(soft, 0.15);
+  ref.mask.release();
+  EXPECT_TRUE(std::isnan(sharpness_against(frame(box).clone(), alpha, ref, 4)));
+}
+
 TEST(NativeRender, TheWarpAtNativeSizeCarriesARealFrameByAKnownShift) {
   const cv::Mat frame = video_frame("videos/ubc_fashion/91-3003CN5S.mp4", 30);
   const int N = 600;
