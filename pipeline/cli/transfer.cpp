@@ -224,11 +224,10 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
   info["precision"] = appearance::render_precision_name(renderer->precision());
   const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
   renderer->set_appearance({ref.crop}, {ref.joints});
-  if (o.detail > 0) {
-    references = std::make_shared<const std::vector<appearance::NativeReference>>(
-        native_references(target, at, kDetailReferences, appearance::DetailOptions{}.max_side_px));
-    info["detail_references"] = references->size();
-  }
+  // Also with --detail 0: the rendered person's sharpness is judged against them.
+  references = std::make_shared<const std::vector<appearance::NativeReference>>(
+      native_references(target, at, kDetailReferences, appearance::DetailOptions{}.max_side_px));
+  info["detail_references"] = references->size();
   info["detail"] = o.detail;
   timings.add("appearance", t0);
   return renderer;
