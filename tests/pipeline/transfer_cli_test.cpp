@@ -148,8 +148,13 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   ASSERT_EQ(screenshot.size(), png.size());
   EXPECT_GT(test::psnr(screenshot, png), 40.0);
 
-  // Again: both pose tracks come from the cache (nothing tracked).
-  const json again = parse(c.run(args));
+  // Again, with the 128² render scaled up (--detail 0): both pose tracks come from the cache
+  // (nothing tracked), and the person is judged softer against the target's own frames.
+  const json again = parse(c.run(args + " --detail 0"));
+  const json& sharp = j["appearance"]["sharpness_vs_target"];
+  EXPECT_EQ(sharp["frames"], 78) << j["appearance"].dump();
+  EXPECT_EQ(again["appearance"]["sharpness_vs_target"]["frames"], 78);
+  EXPECT_GT(sharp["mean"].get<double>(), again["appearance"]["sharpness_vs_target"]["mean"].get<double>());
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
   EXPECT_EQ(again["frames"], 78);
