@@ -5,8 +5,10 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include "io/core/error.h"
 #include "pipeline/transfer/reenactment_video.h"
@@ -212,6 +214,18 @@ void PlacementOptions::validate() const {
   if (!(contact_height_m > 0) || !(contact_speed_m_s > 0)) bad("contact thresholds must be > 0");
   if (!(allowed_tilt_deg >= 0 && allowed_tilt_deg <= 90)) bad("allowed_tilt_deg must be in [0, 90]");
   if (!(upright_ease_s >= 0)) bad("upright_ease_s must be >= 0");
+  if (!(plain_edge_share >= 0 && plain_edge_share <= 1)) bad("plain_edge_share must be in [0, 1]");
+}
+
+double edge_share(const cv::Mat& plate) {
+  if (plate.empty()) return 1;
+  cv::Mat grey, gx, gy, magnitude;
+  if (plate.channels() == 3) cv::cvtColor(plate, grey, cv::COLOR_BGR2GRAY);
+  else grey = plate;
+  cv::Sobel(grey, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(grey, gy, CV_32F, 0, 1, 3);
+  cv::magnitude(gx, gy, magnitude);
+  return static_cast<double>(cv::countNonZero(magnitude > 40)) / static_cast<double>(grey.total());
 }
 
 double floor_height(const PoseSequence& body) {
@@ -333,14 +347,20 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   scene.min_depth = std::min(o.nearest_factor * nearest, scene.depth(snapped.at(0, h36m::kPelvis)));
   out.nearest_depth_m = scene.min_depth;
   out.region = "picture";
-  if (target.camera.up_source == "trunk") {
+  const double edges = target.camera.up_source == "trunk" ? edge_share(target.plate) : 1;
+  if (target.camera.up_source == "trunk" && edges < o.plain_edge_share) {
+    char buf[200];
+    std::snprintf(buf, sizeof buf, "the floor is not measurable in the target, but its backdrop is plain (%.2f %% of "
+                  "its pixels on an edge): nothing in the picture shows the floor a walk would contradict", 100 * edges);
+    out.note = buf;
+  } else if (target.camera.up_source == "trunk") {
     // No floor measured from the feet: where the target person went (±0.25 m) is the floor we trust.
     scene.footprint = true;
     scene.box_lo = lo - Eigen::Vector2d(0.25, 0.25), scene.box_hi = hi + Eigen::Vector2d(0.25, 0.25);
     scene.box_lo = scene.box_lo.cwiseMin(start), scene.box_hi = scene.box_hi.cwiseMax(start);
     out.region = "footprint";
-    out.note = "the floor is not measurable in the target (its up axis comes from the trunk): the body stays "
-               "within 0.25 m of where the target person went";
+    out.note = "the floor is not measurable in the target (its up axis comes from the trunk, and the scene shows "
+               "a floor): the body stays within 0.25 m of where the target person went";
   }
   // The allowed floor region, sampled on a grid around the start, for the debug viewer's plot.
   {

@@ -15,6 +15,12 @@
 //             max_turn_deg_s, the joints rotated with the path, so it walks where it faces) and,
 //             where turning cannot keep it inside, its stride shortens (scale < 1) down to
 //             stepping in place.
+//             Where the target's up axis comes from the trunk (no floor the feet measure, no
+//             vertical edges in the scene: pose/lifting.h) the floor's tilt is a guess, and a walk
+//             across it would float or sink against what the picture shows: the body is held within
+//             0.25 m of where the target person went ("footprint") — unless the backdrop is plain
+//             (edge_share below plain_edge_share: a seamless studio wall), where nothing shows the
+//             floor and the picture is the region again.
 //
 // Then the feet: the decoded body is moved onto the target's floor (its feet's level eased in
 // from frame 0), contact frames (a foot within contact_height_m of the floor and slower than
@@ -63,6 +69,8 @@ struct PlacementOptions {
   bool upright = true;             // straighten a lean beyond allowed_tilt_deg
   double allowed_tilt_deg = 10;    // the lean the output may keep (transfer: the source's lean_deg)
   double upright_ease_s = 1.0;     // the straightening grows to its full angle over this long
+  double plain_edge_share = 0.01;  // a plate with edges (Sobel > 40) on fewer pixels than this is a
+                                   // plain backdrop: no floor to contradict a walk (see plain_share)
   void validate() const;           // Error(kUsage)
 };
 
@@ -94,6 +102,10 @@ struct Placement {
 // `result`: the behavior's output in target.body's frame, frame 0 = the target's posture at `at`.
 Placement place_motion(const PoseSequence& result, const TrackedVideo& target, int64_t at, RootMode mode,
                        const PlacementOptions& options);
+
+// Share of a plate's pixels on an edge (3x3 Sobel magnitude > 40): a seamless studio backdrop is
+// ~0.0001, a room 0.1-0.25. 1 for an empty plate (unknown: not plain).
+double edge_share(const cv::Mat& plate);
 
 // The target's floor height: the level of its feet over the frames where they are lowest.
 double floor_height(const PoseSequence& body);

@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include <Eigen/Geometry>
+#include <opencv2/imgproc.hpp>
 
 #include "io/core/error.h"
 #include "pipeline/transfer/reenactment_video.h"
@@ -113,6 +114,32 @@ TEST(Placement, ANarrowFrameKeepsAWalkerInsideWhereTheSourcesMetresLeaveIt) {
   for (int64_t t = 13; t < walker.frames; t += 7)
     EXPECT_NEAR(scene.motion.at(t, 0).y() - walker.at(t, 0).y(), shift, 1e-5);
   EXPECT_FALSE(scene.region_outline.empty());
+}
+
+// Without a measured floor (up from the trunk), a walk is held where the target person stood — but
+// not in front of a plain backdrop (a seamless studio wall), where nothing shows the floor: the
+// same walk as above then travels through the picture.
+TEST(Placement, WithoutAFloorTheWalkIsHeldUnlessTheBackdropIsPlain) {
+  pose::LiftedCamera cam = camera(360, 640, 560, 0);
+  cam.up_source = "trunk";
+  TrackedVideo target = scene_target(cam, 0, -1.5f, -3.5f);
+  const PoseSequence walker = walk(target, {1.4f, 0}, 4);
+  auto travelled = [](const Placement& p) { return (p.placed_path.back() - p.placed_path.front()).norm(); };
+  cv::Mat room(640, 360, CV_8UC3, cv::Scalar(200, 200, 200));
+  for (int x = 0; x < 360; x += 24) cv::line(room, {x, 0}, {x, 639}, cv::Scalar(60, 60, 60), 2);  // boards, door frames
+  target.plate = room;
+  EXPECT_GT(edge_share(room), 0.05);
+  const Placement held = place_motion(walker, target, 0, RootMode::kScene, no_planting());
+  EXPECT_EQ(held.region, "footprint");
+  EXPECT_LT(travelled(held), 0.36) << "within 0.25 m of where she stood (both axes)";
+  target.plate = cv::Mat(640, 360, CV_8UC3, cv::Scalar(245, 245, 245));
+  EXPECT_LT(edge_share(target.plate), 1e-6);
+  const Placement free = place_motion(walker, target, 0, RootMode::kScene, no_planting());
+  EXPECT_EQ(free.region, "picture");
+  EXPECT_NE(free.note.find("plain"), std::string::npos) << free.note;
+  EXPECT_GT(travelled(free), 1.0);
+  EXPECT_EQ(check(free.motion, target).first, 0);
+  EXPECT_EQ(edge_share(cv::Mat()), 1.0) << "no plate: not known to be plain";
 }
 
 TEST(Placement, ACameraLookingDownNeverHasTheWalkerComeNearerThanTheTargetCame) {
