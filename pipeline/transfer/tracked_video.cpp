@@ -160,6 +160,9 @@ cv::Mat plate_person_mask(const pose::FramePose& pose, const cv::Mat& mask, cv::
       if (b[i].presence > 0.5f) feet.emplace_back(cvRound(b[i].image_px.x()), cvRound(b[i].image_px.y()));
   }
   if (feet.size() < 3 || foot < 2) return out;
+  // A foot's length below them too: the shadow and, on a glossy floor, the reflection of the feet
+  // (UBC-Fashion A's white floor mirrors her shoes; the plate kept them as a faint pink ghost).
+  for (size_t i = 0, n = feet.size(); i < n; ++i) feet.emplace_back(feet[i].x, feet[i].y + cvRound(foot));
   std::vector<cv::Point> hull;
   cv::convexHull(feet, hull);
   cv::Mat region(size, CV_8U, cv::Scalar(0));
@@ -234,8 +237,8 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
   if (r.use_cache) {
     // Named after the track they derive from: "<track key>.plate-<samples>-<version>.png" (v2: the
     // push-pull fill of the never-seen region; v4: its frequency-selective fill where edges run up
-    // to it, its holes, the feet left out).
-    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v4";
+    // to it, its holes, the feet left out; v5: and what lies a foot below them).
+    const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v5";
     const fs::path dir = io::cache_dir("tracks");
     plate_path = dir / (key + ".png"), holes_path = dir / (key + ".holes.png"), camera_path = dir / (key + ".camera.npz");
     auto cached = [&]() -> std::optional<TrackedVideo> {

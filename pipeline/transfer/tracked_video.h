@@ -5,7 +5,7 @@
 // its reference frame).
 //
 // Cache: the track is pose::track_video's; the plate and camera motion are
-// `<track key>.plate-<samples>-v4.png`, `….holes.png` and `….camera.npz` beside it, written atomically under
+// `<track key>.plate-<samples>-v5.png`, `….holes.png` and `….camera.npz` beside it, written atomically under
 // `….lock`, so one process makes them and the others wait and read them.
 //
 //   TrackingRequest r; r.clean_plate = true;
@@ -66,9 +66,10 @@ using FrameProgress = std::function<void(int64_t done, int64_t total)>;
 
 // The person's pixels the clean plate leaves out on one frame: the segmentation mask (CV_8U, 255 =
 // person; empty = none) and the feet's region — the hull of both feet's ankle, heel and toe
-// landmarks grown by half a foot's length — which the mask often misses (white shoes on a pale
-// floor) and where the contact shadow between the feet lies; a plate that keeps them shows a dark
-// blob on the floor in every output frame.
+// landmarks and of the same a foot's length lower, grown by half a foot's length — which the mask
+// often misses (white shoes on a pale floor) and where the contact shadow and a glossy floor's
+// reflection lie; a plate that keeps them shows a dark blob or a faint ghost of the feet on the
+// floor in every output frame.
 cv::Mat plate_person_mask(const pose::FramePose& pose, const cv::Mat& mask, cv::Size size);
 
 // Error(kInput) naming the video (missing, not a video), Error(kNoPerson) naming `what` and the

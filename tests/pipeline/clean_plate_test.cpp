@@ -171,6 +171,9 @@ TEST(CleanPlate, ThePlatesPersonMaskCoversTheFeet) {
   EXPECT_EQ(out.at<uint8_t>(214, 160), 255) << "a toe";
   EXPECT_EQ(out.at<uint8_t>(214, 168), 255) << "grown by half the longer foot (21 px heel to toe)";
   EXPECT_EQ(out.at<uint8_t>(214, 175), 0);
+  EXPECT_EQ(out.at<uint8_t>(233, 130), 255) << "a foot's length below them: the shadow, a glossy floor's reflection";
+  EXPECT_EQ(out.at<uint8_t>(233, 60), 0);
+  EXPECT_EQ(cv::countNonZero(out.rowRange(0, 30)), 0) << "nothing above the body";
   p.found = false;
   EXPECT_EQ(cv::countNonZero(plate_person_mask(p, mask, size) != mask), 0) << "no pose: the mask alone";
 }
