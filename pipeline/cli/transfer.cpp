@@ -364,7 +364,6 @@ json placement_json(const Placement& p, const PoseSequence* source) {
     j["region"] = p.region;
     j["floor_shift_m"] = p.floor_shift_m;
     j["nearest_depth_m"] = p.nearest_depth_m;
-    j["farthest_depth_m"] = p.farthest_depth_m;
     if (!p.note.empty()) j["note"] = p.note;
   }
   if (source) {

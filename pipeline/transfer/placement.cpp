@@ -27,13 +27,13 @@ Eigen::Vector2d turn(const Eigen::Vector2d& v, double a) {
 }
 
 // What the target's camera sees of a body: every joint inside the picture (with the margin, or
-// no less than the start posture keeps), not nearer or farther than the limits, and (footprint) the
-// pelvis inside the floor box.
+// no less than the start posture keeps), not nearer than the limit, and (footprint) the pelvis
+// inside the floor box.
 struct Scene {
   const TrackedVideo& target;
   ImageAlignment align;
   double x0 = 0, x1 = 0, y0 = 0, y1 = 0;  // allowed pixel bounds
-  double min_depth = 0, max_depth = 1e9;
+  double min_depth = 0;
   bool footprint = false;
   Eigen::Vector2d box_lo{0, 0}, box_hi{0, 0};
 
@@ -44,8 +44,7 @@ struct Scene {
     return (target.camera.up_from_camera.transpose() * p.cast<double>()).z();
   }
   bool sees(const std::array<Eigen::Vector3f, 17>& joints) const {
-    const double d = depth(joints[h36m::kPelvis]);
-    if (d < min_depth || d > max_depth) return false;
+    if (depth(joints[h36m::kPelvis]) < min_depth) return false;
     for (const Eigen::Vector3f& j : joints) {
       const Eigen::Vector2d q = pixel(j);
       if (!(q.x() >= x0 && q.x() <= x1 && q.y() >= y0 && q.y() <= y1)) return false;
@@ -210,7 +209,6 @@ void PlacementOptions::validate() const {
   auto bad = [](const std::string& what) { throw Error(ErrorCode::kUsage, "placement: " + what); };
   if (!(margin >= 0 && margin < 0.4)) bad("margin must be in [0, 0.4)");
   if (!(nearest_factor > 0 && nearest_factor <= 2)) bad("nearest_factor must be in (0, 2]");
-  if (!(farthest_factor >= 1)) bad("farthest_factor must be >= 1");
   if (!(max_turn_deg_s > 0)) bad("max_turn_deg_s must be > 0");
   if (!(lookahead_s > 0)) bad("lookahead_s must be > 0");
   if (!(contact_height_m > 0) || !(contact_speed_m_s > 0)) bad("contact thresholds must be > 0");
@@ -338,19 +336,16 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   }
   scene.x0 = std::min(o.margin * W, lx), scene.x1 = std::max(W - o.margin * W, hx);
   scene.y0 = std::min(o.margin * H, ly), scene.y1 = std::max(H - o.margin * H, hy);
-  double nearest = 1e9, farthest = 0;
+  double nearest = 1e9;
   Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
   for (int64_t t = 0; t < target.body.frames; ++t) {
     if (!target.body.is_valid(t)) continue;
     nearest = std::min(nearest, scene.depth(target.body.at(t, h36m::kPelvis)));
-    farthest = std::max(farthest, scene.depth(target.body.at(t, h36m::kPelvis)));
     const Eigen::Vector2d g = ground(target.body.at(t, h36m::kPelvis));
     lo = lo.cwiseMin(g), hi = hi.cwiseMax(g);
   }
   scene.min_depth = std::min(o.nearest_factor * nearest, scene.depth(snapped.at(0, h36m::kPelvis)));
   out.nearest_depth_m = scene.min_depth;
-  scene.max_depth = std::max(o.farthest_factor * farthest, scene.depth(snapped.at(0, h36m::kPelvis)));
-  out.farthest_depth_m = scene.max_depth;
   out.region = "picture";
   const double edges = target.camera.up_source == "trunk" ? edge_share(target.plate) : 1;
   if (target.camera.up_source == "trunk" && edges < o.plain_edge_share) {

@@ -7,9 +7,8 @@
 //   in-place  the horizontal root translation removed (turns and vertical motion kept)
 //   scene     (default) the source's ground path steered into the part of the target's floor the
 //             camera sees: every frame's whole body inside the picture with a margin (no less
-//             than the start posture itself keeps), never nearer to the camera than the target
-//             person came in their own video (× nearest_factor), nor farther than they went
-//             (× farthest_factor). First a plan: the one turn at the
+//             than the start posture itself keeps), and never nearer to the camera than the target
+//             person came in their own video (× nearest_factor). First a plan: the one turn at the
 //             start (multiples of 15°, ties to the smallest) after which the path at full stride
 //             stays seen longest — a walk across a narrow frame turns into its depth and keeps its
 //             stride. Then, where the path would still leave, the body turns (at most
@@ -61,8 +60,6 @@ const char* to_string(RootMode mode);
 struct PlacementOptions {
   double margin = 0.03;            // share of the frame's width / height the body keeps from the edges
   double nearest_factor = 0.9;     // depth >= this × the target person's nearest depth in their video
-  double farthest_factor = 2.0;    // ... and <= this × their farthest (a body walking off to a speck is
-                                   // lost to the eye and to the renderer; the floor far off is unseen)
   double max_turn_deg_s = 90;      // steering: the fastest turn of the path (and body)
   double lookahead_s = 1.0;        // steering: how far ahead the path is checked
   bool plant_feet = true;          // the contact-foot correction
@@ -94,8 +91,7 @@ struct Placement {
   std::string note;                // why a fallback was taken
   double floor_y = 0;              // the target's floor height (output frame, metres)
   double floor_shift_m = 0;        // scene: how far the decoded feet were moved onto that floor
-  double nearest_depth_m = 0;      // the scene's depth limits
-  double farthest_depth_m = 0;
+  double nearest_depth_m = 0;      // the scene's depth limit
   std::vector<Eigen::Vector2d> source_path, placed_path;  // pelvis on the floor (x, z) per frame
   std::vector<Eigen::Vector2d> region_outline;            // the allowed floor region (x, z), for plots
   FootStats feet_before, feet_after;                      // of the placed motion, before and after planting

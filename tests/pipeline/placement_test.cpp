@@ -153,19 +153,6 @@ TEST(Placement, ACameraLookingDownNeverHasTheWalkerComeNearerThanTheTargetCame) 
   EXPECT_NEAR(scene.nearest_depth_m, 0.9 * (target.camera.up_from_camera.transpose() * target.body.at(0, 0).cast<double>()).z(), 1e-6);
 }
 
-TEST(Placement, AWalkAwayStopsWhereTheBodyWouldHaveShrunkToHalfTheTargets) {
-  const TrackedVideo target = scene_target(camera(1280, 720, 900, 10), 0, -1.6f, -3);
-  const PoseSequence walker = walk(target, {0, -1.4f}, 6);  // 8.4 m straight away
-  auto depth = [&](const PoseSequence& m, int64_t t) {
-    return (target.camera.up_from_camera.transpose() * m.at(t, 0).cast<double>()).z();
-  };
-  EXPECT_GT(depth(walker, walker.frames - 1), 3 * depth(walker, 0));
-  const Placement scene = place_motion(walker, target, 0, RootMode::kScene, no_planting());
-  EXPECT_NEAR(scene.farthest_depth_m, 2 * depth(walker, 0), 1e-6);
-  for (int64_t t = 0; t < scene.motion.frames; ++t) ASSERT_LE(depth(scene.motion, t), scene.farthest_depth_m + 0.03) << t;
-  EXPECT_EQ(check(scene.motion, target).first, 0);
-}
-
 TEST(Placement, ATargetAtTheFramesEdgeWalkingOutwardsStaysInTheFrame) {
   const pose::LiftedCamera cam = camera(1280, 720, 900, 5);
   const TrackedVideo target = scene_target(cam, -2.0f, -1.6f, -4.5f);  // near the left edge
