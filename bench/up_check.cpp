@@ -134,6 +134,16 @@ int main(int argc, char** argv) {
     row(track_paths[i] + " without the scene (" + without.up_source + ")", up_in_camera(without));
     const pose::LiftedCamera with = pose::estimate_camera(in, W, H, o, segments);
     row(track_paths[i] + " with these verticals (" + with.up_source + ")", up_in_camera(with));
+    // The body's own axes, averaged over the frames: hips -> shoulders, ankles -> shoulders.
+    Eigen::Vector3d trunk = Eigen::Vector3d::Zero(), standing = Eigen::Vector3d::Zero();
+    for (const pose::LiftInput& f : in) {
+      if (f.world_m.size() < 33) continue;
+      const Eigen::Vector3d sh = (0.5f * (f.world_m[11] + f.world_m[12])).cast<double>();
+      trunk += (sh - (0.5f * (f.world_m[23] + f.world_m[24])).cast<double>()).normalized();
+      standing += (sh - (0.5f * (f.world_m[27] + f.world_m[28])).cast<double>()).normalized();
+    }
+    row(track_paths[i] + ": mean trunk, hips to shoulders", trunk);
+    row(track_paths[i] + ": mean standing axis, ankles to shoulders", standing);
   }
   return 0;
 }
