@@ -19,6 +19,7 @@
 #include "appearance/evaluation.h"
 #include "io/atomic_file.h"
 #include "io/core/error.h"
+#include "io/core/skeleton.h"
 #include "io/video/video_reader.h"
 #include "pose/pose_models.h"
 
@@ -36,15 +37,28 @@ cv::Mat affine3(const cv::Mat& m) {  // 2x3 -> 3x3
   return out;
 }
 
+// A mean over the frames where it could be taken.
+struct Mean {
+  double sum = 0;
+  int n = 0;
+  void add(double v) {
+    if (std::isfinite(v)) sum += v, ++n;
+  }
+  void add(const Mean& o) { sum += o.sum, n += o.n; }
+  double value() const { return n > 0 ? sum / n : kNaN; }
+};
+
 struct Sums {
   int frames = 0;
   double side = 0, psnr = 0, ssim = 0, l1 = 0, sharp = 0, seconds = 0;
   int sharp_frames = 0;
   PoseAgreement pose;
+  Mean face_l1, face_sharp, hands_l1, hands_sharp;
   void add(const Sums& o) {
     frames += o.frames, side += o.side, psnr += o.psnr, ssim += o.ssim, l1 += o.l1, sharp += o.sharp;
     seconds += o.seconds, sharp_frames += o.sharp_frames;
     accumulate(pose, o.pose);
+    face_l1.add(o.face_l1), face_sharp.add(o.face_sharp), hands_l1.add(o.hands_l1), hands_sharp.add(o.hands_sharp);
   }
   NativeScores scores(const std::string& person, const std::string& method) const {
     NativeScores s;
@@ -54,6 +68,8 @@ struct Sums {
     s.sharpness = sharp_frames > 0 ? sharp / sharp_frames : kNaN;
     s.pose_error = detail::pose_error(pose), s.pose_missed = missed_rate(pose);
     s.seconds_per_frame = seconds / n;
+    s.face_l1 = face_l1.value(), s.face_sharpness = face_sharp.value();
+    s.hands_l1 = hands_l1.value(), s.hands_sharpness = hands_sharp.value();
     return s;
   }
 };
@@ -138,6 +154,26 @@ double sharpness_against(const cv::Mat& rendered_bgr, const cv::Mat& rendered_al
   return r > 1e-9 ? laplacian_variance(bgr, in_render) / r : kNaN;
 }
 
+PartBoxes part_boxes(const BodyKeypoints& k, const cv::Rect& bounds) {
+  auto square = [&](const Eigen::Vector2f& c, float side) {
+    const int s = static_cast<int>(std::lround(side));
+    const cv::Rect r = cv::Rect(static_cast<int>(std::lround(c.x() - side / 2)), static_cast<int>(std::lround(c.y() - side / 2)), s, s) & bounds;
+    return r.width >= 8 && r.height >= 8 ? r : cv::Rect();
+  };
+  PartBoxes b;
+  if (k.visibility[h36m::kNeckNose] > 0.5f && k.visibility[h36m::kHeadTop] > 0.5f) {
+    const Eigen::Vector2f nose = k.px[h36m::kNeckNose], top = k.px[h36m::kHeadTop];
+    b.face = square(0.5f * (nose + top), 2 * (top - nose).norm());
+  }
+  const int wrist[2] = {h36m::kLWrist, h36m::kRWrist}, elbow[2] = {h36m::kLElbow, h36m::kRElbow};
+  for (int s = 0; s < 2; ++s) {
+    if (k.visibility[wrist[s]] <= 0.5f || k.visibility[elbow[s]] <= 0.5f) continue;
+    const Eigen::Vector2f forearm = k.px[wrist[s]] - k.px[elbow[s]];
+    b.hands[s] = square(k.px[wrist[s]] + forearm / 3, 0.8f * forearm.norm());
+  }
+  return b;
+}
+
 CropBox pixel_box(const CropBox& box) {
   const double side = std::max(1.0, std::round(box.side_px));
   const double x0 = std::round(box.cx - side / 2), y0 = std::round(box.cy - side / 2);
@@ -208,7 +244,13 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
         const BodyKeypoints pose_px = to_image(h.joints, h.box, S);
         clean_alpha(low[k].alpha, h.joints);
 
-        std::vector<cv::Mat> example{truth};
+        std::vector<cv::Mat> example{truth.clone()};
+        {  // the example's real panel shows the face and hand boxes scored apart
+          const PartBoxes parts = part_boxes(conditioning, cv::Rect(0, 0, N, N));
+          const int w = std::max(1, N / 300);
+          for (const cv::Rect& r : {parts.face, parts.hands[0], parts.hands[1]})
+            if (!r.empty()) cv::rectangle(example[0], r, cv::Scalar(0, 200, 255), w);
+        }
         for (int m = 0; m < 3; ++m) {
           const auto tm = Clock::now();
           cv::Mat pred;
@@ -236,6 +278,18 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
           s.l1 += masked_l1(pred, truth, truth_mask, static_cast<int>(std::lround(options.mask_dilation_px * N / S)));
           const double sharp = sharpness_ratio(pred, truth, region);
           if (std::isfinite(sharp)) s.sharp += sharp, ++s.sharp_frames;
+          // The face and the hands apart (boxes from the conditioning pose in the judged crop).
+          const PartBoxes parts = part_boxes(conditioning, cv::Rect(0, 0, N, N));
+          auto score = [&](const cv::Rect& r, Mean& l1, Mean& sh) {
+            if (r.empty()) return;
+            cv::Mat d;
+            cv::absdiff(pred(r), truth(r), d);
+            const cv::Scalar m = cv::mean(d);
+            l1.add((m[0] + m[1] + m[2]) / (3 * 255.0));
+            sh.add(sharpness_ratio(pred(r), truth(r), region(r)));
+          };
+          score(parts.face, s.face_l1, s.face_sharp);
+          for (const cv::Rect& r : parts.hands) score(r, s.hands_l1, s.hands_sharp);
           accumulate(s.pose, judge_pose(movenet, pred, conditioning, options.min_keypoint_score));
           example.push_back(pred);
         }
@@ -271,6 +325,11 @@ std::string to_markdown(const std::vector<NativeScores>& rows) {
       << cell(r.psnr, 2) << " | " << cell(r.ssim, 4) << " | " << cell(r.l1_masked, 4) << " | " << cell(r.sharpness, 3)
       << " | " << cell(r.pose_error, 3) << " | " << percent_cell(r.pose_missed) << " | "
       << cell(r.seconds_per_frame, 3) << " |\n";
+  s << "\nFace and hands (boxes from the pose; L1 over the box, sharpness inside the person):\n\n"
+       "| person | method | face L1 | face sharpness | hands L1 | hands sharpness |\n|---|---|---:|---:|---:|---:|\n";
+  for (const NativeScores& r : rows)
+    s << "| " << r.person << " | " << r.method << " | " << cell(r.face_l1, 4) << " | " << cell(r.face_sharpness, 3)
+      << " | " << cell(r.hands_l1, 4) << " | " << cell(r.hands_sharpness, 3) << " |\n";
   return s.str();
 }
 
@@ -289,6 +348,8 @@ std::string to_json(const std::vector<NativeScores>& rows, const NativeEvalOptio
       << ", \"psnr\": " << json_number(r.psnr) << ", \"ssim\": " << json_number(r.ssim)
       << ", \"l1_masked\": " << json_number(r.l1_masked) << ", \"sharpness\": " << json_number(r.sharpness)
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
+      << ", \"face_l1\": " << json_number(r.face_l1) << ", \"face_sharpness\": " << json_number(r.face_sharpness)
+      << ", \"hands_l1\": " << json_number(r.hands_l1) << ", \"hands_sharpness\": " << json_number(r.hands_sharpness)
       << ", \"seconds_per_frame\": " << json_number(r.seconds_per_frame) << "}";
   }
   s << "]}";

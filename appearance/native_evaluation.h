@@ -17,14 +17,20 @@
 //              sharp as the video; noise would also raise it, so it is read beside PSNR and L1.
 //              Calibration: a real frame scaled to 1/2 and back scores ~0.25, to 1/6.6 ~0.03.
 //   pose_error, pose_missed  MoveNet-thunder on the composite (evaluation.h), torso lengths
+//   face_*, hands_*  the same L1 (over the box, [0, 1]) and sharpness (inside the truth mask) in a
+//              face box (centred between the nose and the head top, twice their distance wide) and
+//              hand boxes (a third of the forearm beyond each visible wrist, 0.8 forearms wide),
+//              where the stickman draws no face or fingers: what the renderer makes of them
 // Rows: one per person and method, then per method over all frames ("all").
 // examples_dir: <video stem>_<frame>.png, the composites of one held-out frame side by side at N
-// px: real | nearest neighbour | model, upscaled | model, native (the folder must exist).
+// px: real (the face and hand boxes drawn) | nearest neighbour | model, upscaled | model, native (the
+// folder must exist).
 //
 //   auto rows = evaluate_native(model, data, {});
 //   std::cout << to_markdown(rows);
 #pragma once
 
+#include <array>
 #include <functional>
 #include <memory>
 #include <string>
@@ -61,8 +67,17 @@ struct NativeScores {
   double side_px = 0;  // mean N
   double psnr = 0, ssim = 0, l1_masked = 0, sharpness = 0;
   double pose_error = 0, pose_missed = 0;
+  double face_l1 = 0, face_sharpness = 0, hands_l1 = 0, hands_sharpness = 0;  // NaN without boxes
   double seconds_per_frame = 0;  // the prediction's, not the scoring's
 };
+
+// The face box and the visible hands' boxes of a pose (pixels of its image), clipped to `bounds`;
+// empty rects where a part is not visible or too small (< 8 px).
+struct PartBoxes {
+  cv::Rect face;
+  std::array<cv::Rect, 2> hands;  // left, right
+};
+PartBoxes part_boxes(const BodyKeypoints& pose, const cv::Rect& bounds);
 
 using NativeEvalProgress = std::function<void(const std::string& stage, int64_t done, int64_t total)>;
 

@@ -100,6 +100,22 @@ TEST(NativeRender, SharpnessAgainstTheTargetsOwnFrame) {
   EXPECT_TRUE(std::isnan(sharpness_against(frame(box).clone(), alpha, ref, 4)));
 }
 
+// The face and hand boxes scored apart: where the head and the hands are, and none for a hidden hand.
+TEST(NativeRender, FaceAndHandBoxesFollowThePose) {
+  BodyKeypoints k;
+  k.visibility.fill(0.9f);
+  k.px[h36m::kNeckNose] = {200, 120}, k.px[h36m::kHeadTop] = {200, 80};
+  k.px[h36m::kLElbow] = {260, 250}, k.px[h36m::kLWrist] = {260, 310};  // forearm 60 px, pointing down
+  k.px[h36m::kRElbow] = {140, 250}, k.px[h36m::kRWrist] = {140, 310};
+  const PartBoxes b = part_boxes(k, cv::Rect(0, 0, 400, 400));
+  EXPECT_EQ(b.face, cv::Rect(160, 60, 80, 80));  // centred at (200, 100), twice the 40 px wide
+  EXPECT_EQ(b.hands[0], cv::Rect(236, 306, 48, 48));  // centred 20 px beyond the wrist, 0.8 forearms
+  EXPECT_EQ(b.hands[1].x, 116);
+  k.visibility[h36m::kRWrist] = 0.1f;
+  EXPECT_TRUE(part_boxes(k, cv::Rect(0, 0, 400, 400)).hands[1].empty()) << "a hidden hand has no box";
+  EXPECT_EQ(part_boxes(k, cv::Rect(0, 0, 400, 330)).hands[0], cv::Rect(236, 306, 48, 24)) << "clipped to the picture";
+}
+
 TEST(NativeRender, TheWarpAtNativeSizeCarriesARealFrameByAKnownShift) {
   const cv::Mat frame = video_frame("videos/ubc_fashion/91-3003CN5S.mp4", 30);
   const int N = 600;
@@ -238,7 +254,9 @@ TEST_F(NativeEval, TheDetailIsSharperThanTheUpscaleAtNoWorseMaskedL1) {
     EXPECT_EQ(r.frames, 4);
     EXPECT_GT(r.side_px, 700);  // the box of a 1080p dancer: judged at ~7x the model's size
     EXPECT_TRUE(std::isfinite(r.sharpness) && std::isfinite(r.psnr) && std::isfinite(r.pose_error)) << r.method;
+    EXPECT_TRUE(std::isfinite(r.face_l1) && std::isfinite(r.hands_l1)) << r.method << ": she faces the camera, hands seen";
   }
+  EXPECT_GT(native.face_sharpness, up.face_sharpness) << "the face's detail is the video's";
   EXPECT_LT(up.sharpness, 0.25);
   EXPECT_GT(native.sharpness, 1.5 * up.sharpness);
   EXPECT_LE(native.l1_masked, up.l1_masked + 0.001);
