@@ -54,7 +54,9 @@ struct Sums {
   int sharp_frames = 0;
   PoseAgreement pose;
   Mean face_l1, face_sharp, hands_l1, hands_sharp;
+  double flicker_pred = 0, flicker_truth = 0;  // sums of flicker_terms over consecutive pairs
   void add(const Sums& o) {
+    flicker_pred += o.flicker_pred, flicker_truth += o.flicker_truth;
     frames += o.frames, side += o.side, psnr += o.psnr, ssim += o.ssim, l1 += o.l1, sharp += o.sharp;
     seconds += o.seconds, sharp_frames += o.sharp_frames;
     accumulate(pose, o.pose);
@@ -70,6 +72,7 @@ struct Sums {
     s.seconds_per_frame = seconds / n;
     s.face_l1 = face_l1.value(), s.face_sharpness = face_sharp.value();
     s.hands_l1 = hands_l1.value(), s.hands_sharpness = hands_sharp.value();
+    s.flicker = flicker_truth > 0 ? flicker_pred / flicker_truth : kNaN;
     return s;
   }
 };
@@ -221,6 +224,13 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
     renderer.set_appearance({a.image}, {a.joints});
     const NativeReference reference = reference_of(a, frames, S);
     std::array<Sums, 3> sums;
+    // The previous held-out frame's composites (per method) and truth, for the flicker at native size.
+    struct Previous {
+      int64_t frame = -2;
+      CropBox judge;
+      cv::Mat truth, mask;
+      std::array<cv::Mat, 3> pred;
+    } previous;
 
     for (size_t i = 0; i < plan.held.size(); i += options.render_batch) {
       const std::vector<int> chunk(plan.held.begin() + i,
@@ -244,6 +254,16 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
         const BodyKeypoints pose_px = to_image(h.joints, h.box, S);
         clean_alpha(low[k].alpha, h.joints);
 
+        // Consecutive with the previous held-out frame: the previous composites brought into this
+        // frame's box, for the flicker at native size.
+        const bool pair = previous.frame == h.frame - 1;
+        cv::Mat prev_truth, prev_mask;
+        if (pair) {
+          prev_truth = rebox(previous.truth, previous.judge, judge, N);
+          prev_mask = rebox(previous.mask, previous.judge, judge, N);
+        }
+        Previous next;
+        next.frame = h.frame, next.judge = judge, next.truth = truth, next.mask = truth_mask;
         std::vector<cv::Mat> example{truth.clone()};
         {  // the example's real panel shows the face and hand boxes scored apart
           const PartBoxes parts = part_boxes(conditioning, cv::Rect(0, 0, N, N));
@@ -290,9 +310,16 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
           };
           score(parts.face, s.face_l1, s.face_sharp);
           for (const cv::Rect& r : parts.hands) score(r, s.hands_l1, s.hands_sharp);
+          if (pair) {
+            const auto [fp, ft] = flicker_terms(rebox(previous.pred[m], previous.judge, judge, N), pred, prev_truth,
+                                                truth, prev_mask, truth_mask);
+            if (std::isfinite(fp) && std::isfinite(ft)) s.flicker_pred += fp, s.flicker_truth += ft;
+          }
+          next.pred[m] = pred;
           accumulate(s.pose, judge_pose(movenet, pred, conditioning, options.min_keypoint_score));
           example.push_back(pred);
         }
+        previous = std::move(next);
         if (!options.examples_dir.empty() && i + k == 0) {
           cv::Mat row;
           cv::hconcat(example, row);
@@ -325,11 +352,12 @@ std::string to_markdown(const std::vector<NativeScores>& rows) {
       << cell(r.psnr, 2) << " | " << cell(r.ssim, 4) << " | " << cell(r.l1_masked, 4) << " | " << cell(r.sharpness, 3)
       << " | " << cell(r.pose_error, 3) << " | " << percent_cell(r.pose_missed) << " | "
       << cell(r.seconds_per_frame, 3) << " |\n";
-  s << "\nFace and hands (boxes from the pose; L1 over the box, sharpness inside the person):\n\n"
-       "| person | method | face L1 | face sharpness | hands L1 | hands sharpness |\n|---|---|---:|---:|---:|---:|\n";
+  s << "\nFace and hands (boxes from the pose; L1 over the box, sharpness inside the person) and flicker "
+       "(consecutive frames' change in the person over the real video's):\n\n"
+       "| person | method | face L1 | face sharpness | hands L1 | hands sharpness | flicker |\n|---|---|---:|---:|---:|---:|---:|\n";
   for (const NativeScores& r : rows)
     s << "| " << r.person << " | " << r.method << " | " << cell(r.face_l1, 4) << " | " << cell(r.face_sharpness, 3)
-      << " | " << cell(r.hands_l1, 4) << " | " << cell(r.hands_sharpness, 3) << " |\n";
+      << " | " << cell(r.hands_l1, 4) << " | " << cell(r.hands_sharpness, 3) << " | " << cell(r.flicker, 2) << " |\n";
   return s.str();
 }
 
@@ -350,6 +378,7 @@ std::string to_json(const std::vector<NativeScores>& rows, const NativeEvalOptio
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
       << ", \"face_l1\": " << json_number(r.face_l1) << ", \"face_sharpness\": " << json_number(r.face_sharpness)
       << ", \"hands_l1\": " << json_number(r.hands_l1) << ", \"hands_sharpness\": " << json_number(r.hands_sharpness)
+      << ", \"flicker\": " << json_number(r.flicker)
       << ", \"seconds_per_frame\": " << json_number(r.seconds_per_frame) << "}";
   }
   s << "]}";

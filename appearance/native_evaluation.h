@@ -21,6 +21,10 @@
 //              face box (centred between the nose and the head top, twice their distance wide) and
 //              hand boxes (a third of the forearm beyond each visible wrist, 0.8 forearms wide),
 //              where the stickman draws no face or fingers: what the renderer makes of them
+//   flicker    evaluate_appearance's (evaluation.h) at native size: over consecutive held-out
+//              frames (the previous one's composites brought into the current box), the mean change
+//              inside the two truth masks over the real video's — the alpha's outline and the detail
+//              switching between references show here (1 = as steady as the video)
 // Rows: one per person and method, then per method over all frames ("all").
 // examples_dir: <video stem>_<frame>.png, the composites of one held-out frame side by side at N
 // px: real (the face and hand boxes drawn) | nearest neighbour | model, upscaled | model, native (the
@@ -68,6 +72,7 @@ struct NativeScores {
   double psnr = 0, ssim = 0, l1_masked = 0, sharpness = 0;
   double pose_error = 0, pose_missed = 0;
   double face_l1 = 0, face_sharpness = 0, hands_l1 = 0, hands_sharpness = 0;  // NaN without boxes
+  double flicker = 0;  // NaN without consecutive held-out frames
   double seconds_per_frame = 0;  // the prediction's, not the scoring's
 };
 

@@ -257,6 +257,10 @@ TEST_F(NativeEval, TheDetailIsSharperThanTheUpscaleAtNoWorseMaskedL1) {
     EXPECT_TRUE(std::isfinite(r.face_l1) && std::isfinite(r.hands_l1)) << r.method << ": she faces the camera, hands seen";
   }
   EXPECT_GT(native.face_sharpness, up.face_sharpness) << "the face's detail is the video's";
+  // Consecutive held-out frames: the detail switching between references does not flicker more
+  // than the video changes (measured on three people: 0.55-0.67).
+  ASSERT_TRUE(std::isfinite(native.flicker));
+  EXPECT_LT(native.flicker, 1.0);
   EXPECT_LT(up.sharpness, 0.25);
   EXPECT_GT(native.sharpness, 1.5 * up.sharpness);
   EXPECT_LE(native.l1_masked, up.l1_masked + 0.001);
