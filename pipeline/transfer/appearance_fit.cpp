@@ -174,7 +174,10 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   appearance::TrainerSettings s;
   // The budget is the fit's, dataset included (at least a tenth of it is left to train).
   const double spent_min = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 60;
-  s.minutes = std::max(minutes * 0.1, minutes - spent_min);
+  // ... and what comes after the last step (the 48-crop held-out check and the save, ~3 s on 2
+  // cores: a 2-minute fit ended 2.7 s over its ceiling without this).
+  constexpr double kFinish_s = 3.0;
+  s.minutes = std::max(minutes * 0.1, minutes - spent_min - kFinish_s / 60);
   s.models_dir = r.models_dir.empty() ? pose::default_models_dir() : r.models_dir;
   if (r.use_cache) {
     s.checkpoint = out.path + ".ckpt";
