@@ -143,17 +143,23 @@ double sharpness_ratio(const cv::Mat& pred, const cv::Mat& truth, const cv::Mat&
 double sharpness_against(const cv::Mat& rendered_bgr, const cv::Mat& rendered_alpha, const NativeReference& ref,
                          double erode_px) {
   if (ref.mask.empty() || rendered_bgr.empty()) return kNaN;
-  const int side = ref.frame.cols;
-  cv::Mat bgr, alpha;
-  const int interp = side < rendered_bgr.cols ? cv::INTER_AREA : cv::INTER_LINEAR;
-  cv::resize(rendered_bgr, bgr, cv::Size(side, side), 0, 0, interp);
-  cv::resize(rendered_alpha, alpha, cv::Size(side, side), 0, 0, interp);
-  const int e = std::max(1, static_cast<int>(std::lround(erode_px)));
+  // At the smaller of the two sizes: a person rendered far away (small) is judged against the
+  // video as it would show her there, not against her near frame's detail.
+  const int side = std::min(ref.frame.cols, rendered_bgr.cols);
+  auto to_side = [side](const cv::Mat& m) {
+    cv::Mat out;
+    if (m.cols == side) return m;
+    cv::resize(m, out, cv::Size(side, side), 0, 0, cv::INTER_AREA);
+    return out;
+  };
+  const cv::Mat bgr = to_side(rendered_bgr), alpha = to_side(rendered_alpha), frame = to_side(ref.frame),
+                mask = to_side(ref.mask);
+  const int e = std::max(1, static_cast<int>(std::lround(erode_px * side / ref.frame.cols)));
   const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * e + 1, 2 * e + 1));
   cv::Mat in_render, in_ref;
   cv::erode(alpha >= 128, in_render, kernel);
-  cv::erode(ref.mask >= 128, in_ref, kernel);
-  const double r = laplacian_variance(ref.frame, in_ref);
+  cv::erode(mask >= 128, in_ref, kernel);
+  const double r = laplacian_variance(frame, in_ref);
   return r > 1e-9 ? laplacian_variance(bgr, in_render) / r : kNaN;
 }
 

@@ -102,9 +102,10 @@ double sharpness_ratio(const cv::Mat& pred, const cv::Mat& truth, const cv::Mat&
 double laplacian_variance(const cv::Mat& bgr, const cv::Mat& region);
 
 // Without a truth (a transfer): the rendered person (`rendered` at native size, its alpha) against
-// the target person as their own video shows them (`reference`: its box and mask), at the
-// reference's scale, each inside its alpha / mask eroded by `erode_px` (scaled like the box): 1 =
-// as sharp as the video. NaN without a reference mask or where either region is empty.
+// the target person as their own video shows them (`reference`: its box and mask), both at the
+// smaller of their two sizes (a person rendered far away is judged against the video brought to
+// that size), each inside its alpha / mask eroded by `erode_px` (at the reference's size, scaled
+// with it): 1 = as sharp as the video. NaN without a reference mask or where either region is empty.
 double sharpness_against(const cv::Mat& rendered_bgr, const cv::Mat& rendered_alpha, const NativeReference& reference,
                          double erode_px);
 

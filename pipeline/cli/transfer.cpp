@@ -383,7 +383,8 @@ json placement_plot(const Placement& p) {
     return a;
   };
   return {{"root", to_string(p.mode)}, {"region", points(p.region_outline)}, {"region_cell_m", 0.25},
-          {"source_path", points(p.source_path)}, {"placed_path", points(p.placed_path)}};
+          {"source_path", points(p.source_path)}, {"placed_path", points(p.placed_path)},
+          {"region_kind", p.region}, {"scale", p.scale}, {"note", p.note}};
 }
 
 struct RenderJob {

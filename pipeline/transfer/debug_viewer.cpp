@@ -230,7 +230,12 @@ const char* debug_viewer_html() {
     const k = Math.min((c.width - 12) / (x1 - x0), (c.height - 24) / (z1 - z0));
     const X = (v) => 6 + (v - x0) * k, Z = (v) => 18 + (v - z0) * k;
     g.fillStyle = "#222";
-    g.fillText("floor from above (" + P.root + "): seen, source, placed", 6, 12);
+    // The mode, the region kind (the camera's picture, or the footprint fallback) and the
+    // smallest stride; why a fallback was taken on hover.
+    const kind = P.region_kind ? ", " + P.region_kind : "";
+    const stride = P.scale != null && P.scale < 1 ? ", stride x" + P.scale.toFixed(2) : "";
+    g.fillText("floor from above (" + P.root + kind + stride + "): seen, source, placed", 6, 12);
+    c.title = P.note || "";
     g.fillStyle = "rgba(60,180,60,0.35)";
     const cell = (P.region_cell_m || 0.25) * k;
     P.region.forEach((p) => g.fillRect(X(p[0]) - cell / 2, Z(p[1]) - cell / 2, cell, cell));

@@ -80,8 +80,8 @@ TEST(NativeRender, SharpnessIsCalibratedOnARealFrame) {
 }
 
 // Without a truth (a transfer): the rendered person against the target's own frame. Her own box
-// again, at twice the size, is as sharp as the reference; the same brought down to 128² and back
-// up (what the transfer pasted before the detail) is not.
+// again, at twice the size or at half, is as sharp as the reference; the same brought down to 128²
+// and back up (what the transfer pasted before the detail) is not.
 TEST(NativeRender, SharpnessAgainstTheTargetsOwnFrame) {
   const cv::Mat frame = video_frame("videos/ubc_fashion/91-3003CN5S.mp4", 90);
   const cv::Rect box(80, 150, 800, 800);
@@ -96,6 +96,11 @@ TEST(NativeRender, SharpnessAgainstTheTargetsOwnFrame) {
   std::printf("sharpness against her own frame: the same pixels %.3f, through 128 px %.3f\n", same, soft);
   EXPECT_NEAR(same, 1.0, 0.05);
   EXPECT_LT(soft, 0.15);
+  // Rendered far away (half the reference's size): judged against her frame brought to that size.
+  cv::Mat far, far_alpha;
+  cv::resize(frame(box), far, cv::Size(200, 200), 0, 0, cv::INTER_AREA);
+  cv::resize(alpha, far_alpha, cv::Size(200, 200), 0, 0, cv::INTER_AREA);
+  EXPECT_NEAR(sharpness_against(far, far_alpha, ref, 4), 1.0, 0.05);
   ref.mask.release();
   EXPECT_TRUE(std::isnan(sharpness_against(frame(box).clone(), alpha, ref, 4)));
 }

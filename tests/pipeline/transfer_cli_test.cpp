@@ -140,6 +140,11 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_TRUE(b["page_errors"].empty()) << b.dump();
   EXPECT_EQ(b["first"]["frame"], "0");
   EXPECT_EQ(b["stepped"]["frame"], "10");
+  // The top-down floor plot, with the placement's region kind and its note (on hover) from run.json.
+  EXPECT_EQ(data["placement"]["region_kind"], j["placement"]["region"]);
+  ASSERT_TRUE(b["stepped"]["floor_plot"].is_object()) << b.dump();
+  EXPECT_TRUE(b["stepped"]["floor_plot"]["shown"].get<bool>());
+  EXPECT_EQ(b["stepped"]["floor_plot"]["title"], j["placement"].value("note", ""));
   for (const auto& p : b["stepped"]["panels"]) {
     EXPECT_TRUE(p["loaded"].get<bool>()) << p.dump();
     EXPECT_NE(p["src"].get<std::string>().find("00010_"), std::string::npos) << p.dump();

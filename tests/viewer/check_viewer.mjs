@@ -30,6 +30,8 @@ try {
     count: document.getElementById("count").textContent,
     panels: [...document.querySelectorAll("#panels img")].map((i) => ({
       id: i.id, src: i.getAttribute("src"), loaded: i.complete && i.naturalWidth > 0 })),
+    floor_plot: (() => { const c = document.getElementById("plot-floor");
+                         return c ? { shown: !c.hidden, title: c.title } : null; })(),
   }));
   const waitImages = () => page.waitForFunction(() =>
     [...document.querySelectorAll("#panels img")].every((i) => i.complete && i.naturalWidth > 0), null, { timeout: 10000 });
