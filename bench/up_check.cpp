@@ -83,16 +83,9 @@ int main(int argc, char** argv) {
   io::Frame f;
   for (int64_t n = 0; reader.read(f); ++n) {
     if (n % step != step / 2 || n / step >= 5) continue;
-    cv::Mat exclude(f.bgr.size(), CV_8U, cv::Scalar(0));
-    if (!tracks.empty() && n < static_cast<int64_t>(tracks[0].frames.size()) && tracks[0].frames[n].found) {
-      float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
-      for (const auto& l : tracks[0].frames[n].landmarks.body)
-        x0 = std::min(x0, l.image_px.x()), y0 = std::min(y0, l.image_px.y()), x1 = std::max(x1, l.image_px.x()),
-        y1 = std::max(y1, l.image_px.y());
-      const float g = 0.2f * (y1 - y0);
-      cv::rectangle(exclude, cv::Point(cvRound(x0 - g), cvRound(y0 - g)), cv::Point(cvRound(x1 + g), cvRound(y1 + g)),
-                    cv::Scalar(255), cv::FILLED);
-    }
+    const bool posed = !tracks.empty() && n < static_cast<int64_t>(tracks[0].frames.size());
+    const cv::Mat exclude = posed ? pose::person_exclusion(tracks[0].frames[n], f.bgr.size())
+                                  : cv::Mat(f.bgr.size(), CV_8U, cv::Scalar(0));
     const auto s = pose::scene_segments(f.bgr, exclude);
     if (n / step == 2) shown = f.bgr.clone(), shown.setTo(cv::Scalar(255, 0, 255), exclude);
     segments.insert(segments.end(), s.begin(), s.end());

@@ -8,6 +8,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "pose/tracker.h"
+
 namespace reenact::pose {
 namespace {
 
@@ -37,6 +39,20 @@ Eigen::Vector3d refit(const std::vector<Plane>& planes, const std::vector<int>& 
 }
 
 }  // namespace
+
+cv::Mat person_exclusion(const FramePose& p, cv::Size size) {
+  cv::Mat region(size, CV_8U, cv::Scalar(0));
+  if (!p.found) return region;
+  if (!p.mask.empty()) cv::resize(p.mask, region, size, 0, 0, cv::INTER_LINEAR);
+  float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
+  for (const Landmark& l : p.landmarks.body)
+    x0 = std::min(x0, l.image_px.x()), y0 = std::min(y0, l.image_px.y()), x1 = std::max(x1, l.image_px.x()),
+    y1 = std::max(y1, l.image_px.y());
+  const float g = 0.2f * (y1 - y0);
+  cv::rectangle(region, cv::Point(cvRound(x0 - g), cvRound(y0 - g)), cv::Point(cvRound(x1 + g), cvRound(y1 + g)),
+                cv::Scalar(255), cv::FILLED);
+  return region;
+}
 
 std::vector<SceneSegment> scene_segments(const cv::Mat& bgr, const cv::Mat& exclude) {
   std::vector<SceneSegment> out;

@@ -28,6 +28,8 @@
 
 namespace reenact::pose {
 
+struct FramePose;  // pose/tracker.h
+
 struct SceneSegment {
   Eigen::Vector2d a = Eigen::Vector2d::Zero(), b = Eigen::Vector2d::Zero();  // pixels (image y down)
 };
@@ -48,6 +50,10 @@ struct SceneVerticals {
   double uncertainty_deg = 0;            // bootstrap 84th percentile of the angle to `up`
   std::string note;                      // why not, where not found
 };
+
+// Where the person is on a frame, to leave them out of the scene's edges (CV_8U, `size`, 255): the
+// mask, and the box of the landmarks grown by a fifth of its height; nothing without a pose.
+cv::Mat person_exclusion(const FramePose& pose, cv::Size size);
 
 // Long straight edges of a frame (BGR), ignoring pixels where `exclude` (CV_8U, frame size or
 // empty) is non-zero. Only segments within kVerticalCandidate_deg of the image's vertical.

@@ -27,22 +27,6 @@ namespace fs = std::filesystem;
 constexpr const char* kCacheFormat = "reenact-track-cache-6";
 constexpr int kSceneFrames = 5;  // frames whose edges are looked at for the scene's verticals
 
-// Where the person is on a frame, for leaving them out of the scene's edges: the mask, or else the
-// box of the landmarks grown by a fifth of its height.
-cv::Mat person_region(const FramePose& p, cv::Size size) {
-  cv::Mat region(size, CV_8U, cv::Scalar(0));
-  if (!p.found) return region;
-  if (!p.mask.empty()) cv::resize(p.mask, region, size, 0, 0, cv::INTER_LINEAR);
-  float x0 = 1e9f, y0 = 1e9f, x1 = -1e9f, y1 = -1e9f;
-  for (const Landmark& l : p.landmarks.body)
-    x0 = std::min(x0, l.image_px.x()), y0 = std::min(y0, l.image_px.y()), x1 = std::max(x1, l.image_px.x()),
-    y1 = std::max(y1, l.image_px.y());
-  const float g = 0.2f * (y1 - y0);
-  cv::rectangle(region, cv::Point(cvRound(x0 - g), cvRound(y0 - g)), cv::Point(cvRound(x1 + g), cvRound(y1 + g)),
-                cv::Scalar(255), cv::FILLED);
-  return region;
-}
-
 // The settings the video is tracked with: what the options ask for, segmentation as masks need.
 PoseConfig effective_config(const TrackOptions& o) {
   PoseConfig c = o.config;
@@ -137,7 +121,7 @@ VideoTrack track_now(const std::string& video, io::VideoReader& reader, const Tr
     FramePose p = tracker.process(f);
     const int64_t n = static_cast<int64_t>(frames.size());
     if (config.lifting.scene_verticals && n % scene_step == scene_step / 2 && n / scene_step < kSceneFrames) {
-      const std::vector<SceneSegment> s = scene_segments(f.bgr, person_region(p, f.bgr.size()));
+      const std::vector<SceneSegment> s = scene_segments(f.bgr, person_exclusion(p, f.bgr.size()));
       scene.insert(scene.end(), s.begin(), s.end());
     }
     if (cb.visit) cb.visit(f, p, p.found ? p.mask : cv::Mat());
