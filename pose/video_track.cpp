@@ -10,6 +10,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <ATen/Parallel.h>
+
 #include "io/cache.h"
 #include "io/core/error.h"
 #include "io/file_lock.h"
@@ -101,7 +103,23 @@ void replay(const VideoTrack& v, const TrackCallbacks& cb) {
   }
 }
 
+// The calling thread's torch intra-op threads set for a scope, then as they were.
+class IntraOpThreads {
+ public:
+  explicit IntraOpThreads(int n) : before_(at::get_num_threads()), cv_before_(cv::getNumThreads()) { at::set_num_threads(n); cv::setNumThreads(n); }
+  ~IntraOpThreads() { at::set_num_threads(before_); cv::setNumThreads(cv_before_); }
+  IntraOpThreads(const IntraOpThreads&) = delete;
+  IntraOpThreads& operator=(const IntraOpThreads&) = delete;
+
+ private:
+  int before_, cv_before_;
+};
+
 VideoTrack track_now(const std::string& video, io::VideoReader& reader, const TrackOptions& o, const TrackCallbacks& cb) {
+  // BlazePose runs on one crop a frame: a second intra-op thread only waits (10 s of 720p video on
+  // 2 cores: 7.1 s on one thread, 11.1 s on two waiting passively, the same CPU time; two spinning
+  // threads 7.8 s at 180 % CPU). One thread, and the cores go to videos tracked side by side.
+  const IntraOpThreads one(1);
   PoseConfig config = effective_config(o);
   config.lifting.metadata_focal_px = reader.info().metadata_focal_px();
   const auto models = PoseModels::load(o.models_dir.empty() ? default_models_dir() : o.models_dir,

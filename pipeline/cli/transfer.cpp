@@ -13,10 +13,12 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <future>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -73,6 +75,8 @@ class Timings {
     const double s = std::chrono::duration<double>(Clock::now() - since).count();
     stages_.emplace_back(stage, s);
   }
+  // Another thread's stages, before this one's (the source's tracking, done beside the target's).
+  void prepend(const Timings& other) { stages_.insert(stages_.begin(), other.stages_.begin(), other.stages_.end()); }
   // A part of a stage, reported beside it (not added to the total).
   void detail(const std::string& stage, double seconds) { details_.emplace_back(stage, seconds); }
   json to_json() const {
@@ -103,8 +107,9 @@ void check_output(const std::string& out) {
     throw Error(ErrorCode::kOutput, "cannot write '" + out + "': folder '" + p.parent_path().string() + "' is not writable");
 }
 
+// `report`: frames done, to a bar drawn elsewhere (videos tracked side by side); none: a bar of its own.
 TrackedVideo track(const ReenactCliOptions& o, const GlobalOptions& g, const std::string& video, const std::string& what,
-                   bool plate, Timings& timings) {
+                   bool plate, Timings& timings, const FrameProgress& report = {}) {
   TrackingRequest r;
   r.config_path = o.pose_config;
   r.landmark_model = o.pose_model;
@@ -114,8 +119,11 @@ TrackedVideo track(const ReenactCliOptions& o, const GlobalOptions& g, const std
   r.strict = o.strict;
   r.what = what;
   const auto t0 = Clock::now();
-  ProgressBar bar(what + " pose", io::probe_video(video).frame_count, progress_wanted(g.quiet));
-  TrackedVideo v = track_video(video, r, [&bar](int64_t done, int64_t) { bar.update(done); });
+  ProgressBar bar(what + " pose", io::probe_video(video).frame_count, progress_wanted(g.quiet) && !report);
+  TrackedVideo v = track_video(video, r, [&](int64_t done, int64_t total) {
+    if (report) report(done, total);
+    else bar.update(done);
+  });
   bar.finish();
   timings.add(what + "_pose", t0);
   if (!v.from_cache)
@@ -289,7 +297,7 @@ std::pair<int64_t, int64_t> source_range(const std::string& range, const PoseSeq
   return {first, end};
 }
 
-Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& timings);
+Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& timings, const FrameProgress& report);
 
 std::string audio_file(const ReenactCliOptions& o) {
   if (o.audio == "none") return "";
@@ -599,7 +607,7 @@ void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary
                summary["height"].get<int>(), total, summary["realtime_factor"].get<double>());
 }
 
-Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& timings) {
+Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& timings, const FrameProgress& report) {
   Source s;
   if (is_motion_file(o.source)) {
     const auto t0 = Clock::now();
@@ -615,7 +623,7 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
     s.render.width = 480, s.render.height = 360;
     timings.add("source_motion", t0);
   } else {
-    s.video = track(o, g, o.source, "source", false, timings);
+    s.video = track(o, g, o.source, "source", false, timings, report);
     s.body = s.video->body;
     s.width = s.video->width, s.height = s.video->height;
   }
@@ -636,6 +644,49 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
             {"duration_s", s.body.duration_s()}, {"first_frame", first}};
   if (s.video) s.info["cached"] = s.video->from_cache;
   return s;
+}
+
+// The target tracked, and (transfer) the source beside it on another thread: the pose networks
+// take one core each (pose/video_track.cpp), so on two cores the two take about as long as the
+// longer one. One bar for both, drawn by this thread.
+TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool sampling, std::optional<Source>& source,
+                        Timings& timings) {
+  const bool source_video = !sampling && !is_motion_file(o.source);
+  const int64_t source_frames = source_video ? io::probe_video(o.source).frame_count : 0;
+  ProgressBar bar(source_video ? "source + target pose" : "target pose",
+                  source_frames + io::probe_video(o.target).frame_count, progress_wanted(g.quiet));
+  std::atomic<int64_t> source_done{0}, target_done{0};
+  std::atomic<bool> abandon{false};  // the target failed: the source's tracking stops at its next frame
+  Timings source_timings;
+  std::future<Source> pending;
+  if (!sampling)
+    pending = std::async(std::launch::async, [&] {
+      return load_source(o, g, source_timings, [&](int64_t done, int64_t) {
+        if (abandon) throw Error(ErrorCode::kInterrupted, "the source's tracking was abandoned");
+        source_done = done;
+      });
+    });
+  std::optional<TrackedVideo> target;
+  try {
+    target.emplace(track(o, g, o.target, "target", true, timings, [&](int64_t done, int64_t) {
+      target_done = done;
+      bar.update(source_done + target_done);
+    }));
+    if (pending.valid()) {
+      while (pending.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
+        throw_if_interrupted();
+        bar.update(source_done + target_done);
+      }
+      source.emplace(pending.get());
+    }
+  } catch (...) {
+    abandon = true;
+    if (pending.valid()) pending.wait();  // its error, if any, is the target's consequence or the same Ctrl-C
+    throw;
+  }
+  bar.finish();
+  timings.prepend(source_timings);
+  return std::move(*target);
 }
 
 // `transfer` and `sample`: one path. They differ only in where the behavior comes from — the
@@ -666,8 +717,7 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   fit_threads_to_load();
   Timings timings;
   std::optional<Source> source;
-  if (!sampling) source.emplace(load_source(o, g, timings));
-  const TrackedVideo target = track(o, g, o.target, "target", true, timings);
+  const TrackedVideo target = track_both(o, g, sampling, source, timings);
   json start_info;
   const int64_t at = start_frame(o.at, target, start_info);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
