@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <future>
 #include <cmath>
 
 #include <opencv2/core/utility.hpp>
@@ -112,16 +113,30 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
   const int64_t end = std::min(first + count, frames());
   std::vector<BodyKeypoints> crops;
   for (int64_t t = first; t < end; ++t) crops.push_back(appearance::to_crop(joints_[t], boxes_[t], S));
+  // The backdrop reads the video in order, one frame after another, on a thread of its own while
+  // the network renders: decoding is serial, and the network leaves part of the cores idle.
+  std::future<std::vector<cv::Mat>> backgrounds = std::async(std::launch::async, [&] {
+    std::vector<cv::Mat> b;
+    for (int64_t t = first; t < end; ++t) b.push_back(backdrop_->frame(t));
+    return b;
+  });
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+  std::vector<appearance::RenderedCrop> rendered;
+  try {
+    rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+  } catch (...) {
+    backgrounds.wait();  // it reads the backdrop: done before the backdrop may go
+    throw;
+  }
   const auto t1 = std::chrono::steady_clock::now();
   network_s_ += std::chrono::duration<double>(t1 - t0).count();
+  std::vector<cv::Mat> b = backgrounds.get();
   std::vector<ComposedFrame> out(static_cast<size_t>(end - first));
-  for (int64_t t = first; t < end; ++t) {  // the backdrop reads the video in order: one frame after another
+  for (int64_t t = first; t < end; ++t) {
     ComposedFrame& f = out[t - first];
     f.box = boxes_[t];
     f.crop = std::move(rendered[t - first]);
-    f.background = backdrop_->frame(t);
+    f.background = std::move(b[t - first]);
   }
   // The rest of each frame depends on that frame alone: over the cores (the network is idle
   // meanwhile; OpenCV runs nested loops serially), the same pixels as one after another.
@@ -139,11 +154,14 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
           references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
       const appearance::RenderedCrop big = appearance::native_crop(f.crop, f.box, joints_[t], ref, detail_);
       appearance::paste_crop(f.frame, big.bgr, big.alpha, f.box);
-      if (ref) {  // the outline is the compositor's, not texture: eroded as evaluate_native does
+      // The two measures below are means over the video, read on every kMeasureEvery-th frame: in
+      // full they were half of the compositing's time (10 s of 720p: 5.4 of 9.8 CPU seconds).
+      const bool measured = t % kMeasureEvery == 0;
+      if (ref && measured) {  // the outline is the compositor's, not texture: eroded as evaluate_native does
         const double s = appearance::sharpness_against(big.bgr, big.alpha, *ref, 2.0 * ref->frame.cols / S);
         if (std::isfinite(s)) f.sharpness = s;
       }
-      if (const cv::Mat holes = backdrop_->holes(t); !holes.empty()) {
+      if (const cv::Mat holes = measured ? backdrop_->holes(t) : cv::Mat(); !holes.empty()) {
         // Inside the holes' box and its ring only (a person-sized part of the frame): where the
         // body is not, i.e. the pixels the paste left as the backdrop (a little grown).
         const cv::Rect box = (cv::boundingRect(holes) + cv::Size(28, 28) - cv::Point(14, 14)) & cv::Rect({}, holes.size());

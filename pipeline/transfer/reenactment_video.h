@@ -65,10 +65,11 @@ struct ComposedFrame {
   appearance::CropBox box;
   // How the plate's never-seen region stands out where this frame shows it (the body moved away):
   // region_contrast (grey levels) of the region less the pasted body against its ring less the
-  // body; -1 where the frame shows less than Compositor::kShownHolePx of it.
+  // body; -1 where the frame shows less than Compositor::kShownHolePx of it, or is not measured
+  // (Compositor::kMeasureEvery).
   double shown_hole_contrast = -1;
   // The rendered person's sharpness against the target video's own (appearance::sharpness_against,
-  // with the detail's nearest reference); -1 without references.
+  // with the detail's nearest reference); -1 without references or on a frame not measured.
   double sharpness = -1;
 };
 
@@ -92,6 +93,8 @@ class Compositor {
   double shown_hole_contrast() const { return shown_frames_ > 0 ? shown_contrast_sum_ / shown_frames_ : 0; }
   int64_t shown_hole_frames() const { return shown_frames_; }
   static constexpr int kShownHolePx = 400;
+  // shown_hole_contrast and sharpness are measured on output frames 0, k, 2k, ... (-1 on the others).
+  static constexpr int kMeasureEvery = 3;
   // Over the frames composed so far with a reference: their mean sharpness and how many they are.
   double sharpness() const { return sharp_frames_ > 0 ? sharp_sum_ / sharp_frames_ : -1; }
   int64_t sharpness_frames() const { return sharp_frames_; }

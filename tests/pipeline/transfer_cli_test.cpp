@@ -24,6 +24,7 @@
 #include "io/npz.h"
 #include "io/video/video_reader.h"
 #include "pipeline/transfer/appearance_fit.h"
+#include "pipeline/transfer/reenactment_video.h"
 #include "tests/pipeline/transfer_clips.h"
 #include "tests/support/test_support.h"
 
@@ -157,8 +158,10 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   // (nothing tracked), and the person is judged softer against the target's own frames.
   const json again = parse(c.run(args + " --detail 0"));
   const json& sharp = j["appearance"]["sharpness_vs_target"];
-  EXPECT_EQ(sharp["frames"], 78) << j["appearance"].dump();
-  EXPECT_EQ(again["appearance"]["sharpness_vs_target"]["frames"], 78);
+  // Measured on every Compositor::kMeasureEvery-th of the 78 frames.
+  const int measured = (78 + pipeline::Compositor::kMeasureEvery - 1) / pipeline::Compositor::kMeasureEvery;
+  EXPECT_EQ(sharp["frames"], measured) << j["appearance"].dump();
+  EXPECT_EQ(again["appearance"]["sharpness_vs_target"]["frames"], measured);
   EXPECT_GT(sharp["mean"].get<double>(), again["appearance"]["sharpness_vs_target"]["mean"].get<double>());
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
