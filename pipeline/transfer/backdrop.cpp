@@ -170,7 +170,14 @@ cv::Mat person_region(const BodyKeypoints& k, cv::Size size) {
     const Eigen::Vector2f tip = k.px[b] + 0.35f * (k.px[b] - k.px[a]);
     cv::line(m, pt(b), cv::Point(cvRound(tip.x()), cvRound(tip.y())), cv::Scalar(255), width, cv::LINE_8);
   }
-  cv::dilate(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, {width + 1, width + 1}));
+  // Dilated where it can change only: the drawing's box and the kernel's reach (the whole frame
+  // took most of a hand-held target's alignment pass; the same pixels).
+  const int reach = width / 2 + 1;
+  const cv::Rect box = (cv::boundingRect(m) + cv::Size(2 * reach, 2 * reach) - cv::Point(reach, reach)) & cv::Rect({}, size);
+  if (box.empty()) return m;
+  cv::Mat grown;
+  cv::dilate(m(box), grown, cv::getStructuringElement(cv::MORPH_ELLIPSE, {width + 1, width + 1}));
+  grown.copyTo(m(box));
   return m;
 }
 

@@ -150,11 +150,32 @@ CameraAligner::CameraAligner(const cv::Mat& reference_bgr, const cv::Mat& refere
 }
 
 const FrameAlignment& CameraAligner::align(const cv::Mat& bgr, const cv::Mat& person_mask) {
-  if (bgr.size() != full_size_) throw Error(ErrorCode::kInput, "camera motion: frames differ in size");
   const auto t0 = std::chrono::steady_clock::now();
+  const FrameAlignment f = measure(bgr, person_mask, previous_);
+  return record(f, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+}
+
+cv::Mat CameraAligner::analysis_frame(const cv::Mat& bgr) const {
+  cv::Mat small;
+  cv::resize(bgr, small, reference_gray_.size(), 0, 0, cv::INTER_AREA);
+  return small;
+}
+
+const FrameAlignment& CameraAligner::record(const FrameAlignment& f, double seconds) {
+  if (f.ok) previous_ = f.to_reference;
+  motion_.frames.push_back(f);
+  motion_.seconds += seconds;
+  return motion_.frames.back();
+}
+
+FrameAlignment CameraAligner::measure(const cv::Mat& bgr, const cv::Mat& person_mask, const cv::Matx33d& guess) const {
+  const cv::Size analysis = reference_gray_.size();
+  if (bgr.size() != full_size_ && bgr.size() != analysis)
+    throw Error(ErrorCode::kInput, "camera motion: frames differ in size");
   FrameAlignment f;
   cv::Mat small, gray;
-  cv::resize(bgr, small, reference_gray_.size(), 0, 0, cv::INTER_AREA);
+  if (bgr.size() == analysis && analysis != full_size_) small = bgr;
+  else cv::resize(bgr, small, analysis, 0, 0, cv::INTER_AREA);
   cv::cvtColor(small, gray, cv::COLOR_BGR2GRAY);
   cv::Mat person;
   if (!person_mask.empty()) {
@@ -164,7 +185,7 @@ const FrameAlignment& CameraAligner::align(const cv::Mat& bgr, const cv::Mat& pe
   }
   // Analysis-scale homography frame -> reference from the previous frame's full-scale one.
   const cv::Matx33d S(scale_, 0, 0, 0, scale_, 0, 0, 0, 1), Si(1 / scale_, 0, 0, 0, 1 / scale_, 0, 0, 0, 1);
-  const cv::Matx33d guess_ref_to_frame = S * previous_.inv() * Si;
+  const cv::Matx33d guess_ref_to_frame = S * guess.inv() * Si;
   std::vector<cv::Point2f> predicted;
   for (const cv::Point2f& p : reference_points_) {
     const cv::Point2d q = apply(guess_ref_to_frame, p);
@@ -264,16 +285,15 @@ const FrameAlignment& CameraAligner::align(const cv::Mat& bgr, const cv::Mat& pe
     f.to_reference = f.to_reference * (1 / f.to_reference(2, 2));
   } else {
     f.inlier_fraction = 0;
-    f.to_reference = previous_;
+    f.to_reference = guess;
   }
   f.ok = fitted && f.points >= options_.min_points && f.inlier_fraction >= options_.min_inlier_fraction &&
          f.rms_px <= options_.max_rms_px;
   f.corner_shift_px = corner_shift(f.to_reference, full_size_);
-  spdlog::trace("camera motion, frame {}: {} of {} reference corners tracked, inliers {:.2f}, rms {:.3f} px, corners "
-                "moved {:.2f} px{}", motion_.frames.size(), f.points, reference_points_.size(), f.inlier_fraction,
+  spdlog::trace("camera motion: {} of {} reference corners tracked, inliers {:.2f}, rms {:.3f} px, corners "
+                "moved {:.2f} px{}", f.points, reference_points_.size(), f.inlier_fraction,
                 f.rms_px, f.corner_shift_px, f.ok ? "" : " (failed)");
   if (f.ok) {
-    previous_ = f.to_reference;
     // Exposure: the frame warped onto the reference (at 320 px: exposure is smooth), per channel
     // the median ratio over background pixels both see (mid-tones only: clipped ones carry none).
     const double e = exposure_scale_;
@@ -304,9 +324,7 @@ const FrameAlignment& CameraAligner::align(const cv::Mat& bgr, const cv::Mat& pe
     }
     for (int c = 0; c < 3; ++c) std::tie(f.gain[c], f.offset[c]) = fit_exposure(ref[c], cur[c]);
   }
-  motion_.frames.push_back(f);
-  motion_.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  return motion_.frames.back();
+  return f;
 }
 
 CameraMotion CameraAligner::finish() {

@@ -72,8 +72,16 @@ class CameraAligner {
   // reference_bgr: CV_8UC3; reference_mask: CV_8U (255 = person) or empty (no person found).
   CameraAligner(const cv::Mat& reference_bgr, const cv::Mat& reference_mask, const CameraMotionOptions& options,
                 int64_t reference_index = 0);
-  // The next frame in order (the first call may be the reference itself).
+  // The next frame in order (the first call may be the reference itself): measure() from the last
+  // aligned frame's transform, then record().
   const FrameAlignment& align(const cv::Mat& bgr, const cv::Mat& person_mask);
+  // One frame against the reference, the search starting from `guess` (frame px -> reference px;
+  // a neighbouring frame's): reads only the reference, so frames may be measured on many threads.
+  // bgr: the frame, or analysis_frame() of it (the same result; a smaller one to keep).
+  FrameAlignment measure(const cv::Mat& bgr, const cv::Mat& person_mask, const cv::Matx33d& guess) const;
+  cv::Mat analysis_frame(const cv::Mat& bgr) const;  // the frame at the analysis width
+  // The next frame's alignment in order, `seconds` spent on it.
+  const FrameAlignment& record(const FrameAlignment& f, double seconds);
   // Decides static / aligned over the frames so far; a static camera's transforms become identity.
   CameraMotion finish();
 
