@@ -104,6 +104,22 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
   const int x_end = std::clamp(static_cast<int>(std::ceil(bx1 + margin)) + 1, 0, size);
   const int y_begin = std::clamp(static_cast<int>(std::floor(by0 - margin)), 0, size);
   const int y_end = std::clamp(static_cast<int>(std::ceil(by1 + margin)) + 1, 0, size);
+  // Each limb's segment, its radius in px, and the segment's box grown by it: a pixel outside the
+  // box is farther than the radius (ratio > 1), so the limb cannot be its part (the same maps,
+  // a third of the distances).
+  struct Reach {
+    Vec a, b;
+    float radius, x0, x1, y0, y1;
+  };
+  std::array<Reach, kLimbs.size()> limbs;
+  for (size_t i = 0; i < kLimbs.size(); ++i) {
+    const Limb& l = kLimbs[i];
+    Reach& r = limbs[i];
+    r.a = to.px[l.a], r.b = to.px[l.b] + l.extension * (to.px[l.b] - to.px[l.a]);
+    r.radius = l.radius * tt.length;
+    r.x0 = std::min(r.a.x(), r.b.x()) - r.radius, r.x1 = std::max(r.a.x(), r.b.x()) + r.radius;
+    r.y0 = std::min(r.a.y(), r.b.y()) - r.radius, r.y1 = std::max(r.a.y(), r.b.y()) + r.radius;
+  }
   for (int y = y_begin; y < y_end; ++y) {
     float* mx = map_x.ptr<float>(y);
     float* my = map_y.ptr<float>(y);
@@ -114,11 +130,11 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
       int best = -1;
       float best_ratio = 1, best_u = 0;
       auto consider = [&](int i) {
-        const Limb& l = kLimbs[i];
-        const Vec a = to.px[l.a], b = to.px[l.b] + l.extension * (to.px[l.b] - to.px[l.a]);
+        const Reach& r = limbs[i];
+        if (p.x() < r.x0 || p.x() > r.x1 || p.y() < r.y0 || p.y() > r.y1) return;
         float u;
-        const float ratio = segment_distance(p, a, b, &u) / (l.radius * tt.length);
-        if (ratio < best_ratio) best = i, best_ratio = ratio, best_u = u * (1 + l.extension);
+        const float ratio = segment_distance(p, r.a, r.b, &u) / r.radius;
+        if (ratio < best_ratio) best = i, best_ratio = ratio, best_u = u * (1 + kLimbs[i].extension);
       };
       for (int i = 0; i < static_cast<int>(kLimbs.size()) - kHeadLimbs; ++i) consider(i);
       Vec q;
@@ -176,14 +192,21 @@ cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const B
 torch::Tensor decoder_shape_input(const AppearanceOptions& options, const std::vector<BodyKeypoints>& to,
                                   const std::vector<cv::Mat>& appearance, const std::vector<BodyKeypoints>& from) {
   const int S = options.network.resolution;
-  std::vector<cv::Mat> sticks;
-  for (const BodyKeypoints& k : to) sticks.push_back(draw_stickman(k, S, options.stickman));
-  const torch::Tensor stickman = stickman_tensor(sticks);
-  if (!options.network.warp_appearance) return stickman;
-  if (appearance.size() != to.size() || from.size() != to.size())
+  const bool warp = options.network.warp_appearance;
+  if (warp && (appearance.size() != to.size() || from.size() != to.size()))
     throw Error(ErrorCode::kInternal, "decoder_shape_input: one appearance crop and its joints per pose");
-  std::vector<cv::Mat> warps;
-  for (size_t i = 0; i < to.size(); ++i) warps.push_back(warp_parts(appearance[i], from[i], to[i], S));
+  // Each pose's pictures alone: over the cores (a batch's stickmen and warps were serial work
+  // between the network's batches).
+  const int n = static_cast<int>(to.size());
+  std::vector<cv::Mat> sticks(n), warps(warp ? n : 0);
+  cv::parallel_for_(cv::Range(0, n), [&](const cv::Range& r) {
+    for (int i = r.start; i < r.end; ++i) {
+      sticks[i] = draw_stickman(to[i], S, options.stickman);
+      if (warp) warps[i] = warp_parts(appearance[i], from[i], to[i], S);
+    }
+  });
+  const torch::Tensor stickman = stickman_tensor(sticks);
+  if (!warp) return stickman;
   return torch::cat({stickman, part_warp_tensor(warps)}, 1);
 }
 
