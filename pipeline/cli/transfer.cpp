@@ -25,6 +25,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <ATen/Parallel.h>
+
 #include "appearance/appearance_model.h"
 #include "behavior/reenactment.h"
 #include "io/core/error.h"
@@ -651,6 +653,12 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
 // longer one. One bar for both, drawn by this thread.
 TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool sampling, std::optional<Source>& source,
                         Timings& timings) {
+  // Each tracking thread sets its own torch threads and OpenCV's (global) for its run and puts back
+  // what it found: whichever ends last would leave the other's setting. Put back this thread's here.
+  struct Threads {
+    int torch = at::get_num_threads(), cv = cv::getNumThreads();
+    ~Threads() { at::set_num_threads(torch), cv::setNumThreads(cv); }
+  } const threads;
   const bool source_video = !sampling && !is_motion_file(o.source);
   const int64_t source_frames = source_video ? io::probe_video(o.source).frame_count : 0;
   ProgressBar bar(source_video ? "source + target pose" : "target pose",
