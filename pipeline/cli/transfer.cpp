@@ -664,19 +664,26 @@ TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool
   ProgressBar bar(source_video ? "source + target pose" : "target pose",
                   source_frames + io::probe_video(o.target).frame_count, progress_wanted(g.quiet));
   std::atomic<int64_t> source_done{0}, target_done{0};
-  std::atomic<bool> abandon{false};  // the target failed: the source's tracking stops at its next frame
+  // One failed: the other's tracking stops at its next frame, and the first error is reported.
+  std::atomic<bool> abandon{false}, source_failed{false};
   Timings source_timings;
   std::future<Source> pending;
   if (!sampling)
     pending = std::async(std::launch::async, [&] {
-      return load_source(o, g, source_timings, [&](int64_t done, int64_t) {
-        if (abandon) throw Error(ErrorCode::kInterrupted, "the source's tracking was abandoned");
-        source_done = done;
-      });
+      try {
+        return load_source(o, g, source_timings, [&](int64_t done, int64_t) {
+          if (abandon) throw Error(ErrorCode::kInterrupted, "the source's tracking was abandoned");
+          source_done = done;
+        });
+      } catch (...) {
+        if (!abandon) source_failed = true;  // its own error, not the target's stop
+        throw;
+      }
     });
   std::optional<TrackedVideo> target;
   try {
     target.emplace(track(o, g, o.target, "target", true, timings, [&](int64_t done, int64_t) {
+      if (source_failed) throw Error(ErrorCode::kInterrupted, "the target's tracking was abandoned");
       target_done = done;
       bar.update(source_done + target_done);
     }));
@@ -689,8 +696,11 @@ TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool
     }
   } catch (...) {
     abandon = true;
-    if (pending.valid()) pending.wait();  // its error, if any, is the target's consequence or the same Ctrl-C
-    throw;
+    if (pending.valid()) {
+      pending.wait();
+      if (source_failed) pending.get();  // the source's own error, the one that stopped the target
+    }
+    throw;  // the target's (the source's, if any, was only its consequence or the same Ctrl-C)
   }
   bar.finish();
   timings.prepend(source_timings);
