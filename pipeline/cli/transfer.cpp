@@ -661,8 +661,8 @@ TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool
   } const threads;
   const bool source_video = !sampling && !is_motion_file(o.source);
   const int64_t source_frames = source_video ? io::probe_video(o.source).frame_count : 0;
-  ProgressBar bar(source_video ? "source + target pose" : "target pose",
-                  source_frames + io::probe_video(o.target).frame_count, progress_wanted(g.quiet));
+  const int64_t bar_total = source_frames + io::probe_video(o.target).frame_count;
+  ProgressBar bar(source_video ? "source + target pose" : "target pose", bar_total, progress_wanted(g.quiet));
   std::atomic<int64_t> source_done{0}, target_done{0};
   // One failed: the other's tracking stops at its next frame, and the first error is reported.
   std::atomic<bool> abandon{false}, source_failed{false};
@@ -702,6 +702,7 @@ TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool
     }
     throw;  // the target's (the source's, if any, was only its consequence or the same Ctrl-C)
   }
+  bar.update(bar_total);  // a video from the cache reports no frames
   bar.finish();
   timings.prepend(source_timings);
   return std::move(*target);
