@@ -103,11 +103,18 @@ void replay(const VideoTrack& v, const TrackCallbacks& cb) {
   }
 }
 
-// The calling thread's torch intra-op threads set for a scope, then as they were.
+// For a scope: the calling thread's torch intra-op threads and OpenCV's (process-wide) set to n,
+// then as they were. Two videos tracked at once: the caller puts back its own (transfer's track_both).
 class IntraOpThreads {
  public:
-  explicit IntraOpThreads(int n) : before_(at::get_num_threads()), cv_before_(cv::getNumThreads()) { at::set_num_threads(n); cv::setNumThreads(n); }
-  ~IntraOpThreads() { at::set_num_threads(before_); cv::setNumThreads(cv_before_); }
+  explicit IntraOpThreads(int n) : before_(at::get_num_threads()), cv_before_(cv::getNumThreads()) {
+    at::set_num_threads(n);
+    cv::setNumThreads(n);
+  }
+  ~IntraOpThreads() {
+    at::set_num_threads(before_);
+    cv::setNumThreads(cv_before_);
+  }
   IntraOpThreads(const IntraOpThreads&) = delete;
   IntraOpThreads& operator=(const IntraOpThreads&) = delete;
 

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <chrono>
-#include <future>
 #include <cmath>
+#include <future>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>

@@ -125,8 +125,7 @@ CameraMotion static_motion(const CameraMotion& check, int64_t frames) {
 }
 
 // Every frame aligned to the reference (a second decoding pass; the person masked by its tracked
-// joints' region).
-// Every frame aligned, in blocks of `block` frames that each start at a frame the check aligned:
+// joints' region), in blocks of `block` frames that each start at a frame the check aligned:
 // a block's search starts from the check's transform there (the last one that held) and then from
 // its own previous frame, so blocks are independent and go over the cores (10 s of 720p hand-held
 // video on 2 cores: 9.1-10.4 s one block at a time, 6.6-6.9 s two). Frames are kept at the
