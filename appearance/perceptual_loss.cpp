@@ -62,24 +62,27 @@ std::vector<torch::Tensor> PerceptualLoss::features(const torch::Tensor& rgb01) 
 torch::Tensor PerceptualLoss::operator()(const torch::Tensor& prediction, const torch::Tensor& truth,
                                         const Means& whole_batch) const {
   if (kind_ == PerceptualNet::kNone) return torch::zeros({}, prediction.options());
-  const int64_t B = prediction.size(0);
-  // One pass over both halves; the truth's half is detached.
-  const std::vector<torch::Tensor> f = features(torch::cat({prediction, truth.detach()}, 0));
+  // The truth's pass outside autograd: in one batch with the prediction, the backward pass
+  // ran every layer's gradient over both halves.
+  std::vector<torch::Tensor> truth_f;
+  {
+    torch::NoGradGuard no_grad;
+    truth_f = features(truth);
+  }
+  const std::vector<torch::Tensor> pred_f = features(prediction);
   // Each layer's distance relative to the truth's mean activation: layers of very different
   // magnitude (ReLU6 maps vs unbounded residual sums) weigh alike, and the term is O(1).
   std::vector<torch::Tensor> scale;
-  for (const torch::Tensor& fl : f) scale.push_back(fl.narrow(0, B, B).detach().abs().mean());
+  for (const torch::Tensor& fl : truth_f) scale.push_back(fl.abs().mean());
   if (whole_batch) {
     std::vector<double> means;
     for (const torch::Tensor& m : scale) means.push_back(m.item<double>());
     whole_batch(means);
-    for (size_t l = 0; l < f.size(); ++l) scale[l] = torch::tensor(means[l], prediction.options());
+    for (size_t l = 0; l < truth_f.size(); ++l) scale[l] = torch::tensor(means[l], prediction.options());
   }
   torch::Tensor loss = torch::zeros({}, prediction.options());
-  for (size_t l = 0; l < f.size(); ++l) {
-    const torch::Tensor target = f[l].narrow(0, B, B).detach();
-    loss = loss + weights_[l] * (f[l].narrow(0, 0, B) - target).abs().mean() / (scale[l] + 1e-6);
-  }
+  for (size_t l = 0; l < pred_f.size(); ++l)
+    loss = loss + weights_[l] * (pred_f[l] - truth_f[l]).abs().mean() / (scale[l] + 1e-6);
   return loss;
 }
 
