@@ -19,8 +19,10 @@
 //      low frequencies (the warp put the right part there), falling to 0 at `agreement_grey`
 //      grey levels of difference (occlusions, a sleeve the reference did not show, a wrong
 //      left/right), 0 where the warp does not wholly cover a low-resolution pixel and where the
-//      render's alpha is 0; times `strength`. The network still decides the pose, the outline,
-//      and whatever the reference does not show.
+//      render's alpha is 0, and fading to 0 on a seam (two parts' warps meeting with a jump of
+//      over 1 % of N, over 1.5 % of N: a face that would end in a line at the neck); times
+//      `strength`. The network still decides the pose, the outline, and whatever the reference
+//      does not show.
 //   4. all of it fades with the reference's pose distance to the rendered pose (pose_near..pose_far):
 //      the gate sees colours, not whether a stripe or a face is turned the right way.
 // Without a reference (or strength 0) the crop is only scaled up: today's 128² render, the baseline.

@@ -35,6 +35,7 @@ constexpr std::array<Limb, 10> kLimbs = {{{kRShoulder, kRElbow, 0.14f, 0.f},
                                           {kThorax, kNeckNose, 0.15f, 0.f},
                                           {kNeckNose, kHeadTop, 0.30f, 0.15f}}};
 constexpr int kHeadLimbs = 2;          // the last two: checked after the torso
+static_assert(kLimbs.size() + 1 == kTorsoPart && kLimbs.size() == kHeadPart, "PartLabel follows kLimbs");
 constexpr float kTorsoRadius = 0.22f;  // about the torso axis, x torso length (side views)
 
 Vec perpendicular(const Vec& e) { return {-e.y(), e.x()}; }
@@ -85,6 +86,7 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
 
   cv::Mat map_x(size, size, CV_32F, cv::Scalar(-10)), map_y(size, size, CV_32F, cv::Scalar(-10));
   cv::Mat coverage = cv::Mat::zeros(size, size, CV_8U), contested = cv::Mat::zeros(size, size, CV_8U);
+  cv::Mat part = cv::Mat::zeros(size, size, CV_8U);
   const Vec shoulder_t = tt.hip + tt.axis * tt.length;
   // Only pixels within reach of a part can be covered: loop over the parts' bounding box (at the
   // output's size this is a fraction of the square).
@@ -124,6 +126,7 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
     float* mx = map_x.ptr<float>(y);
     float* my = map_y.ptr<float>(y);
     uchar* cov = coverage.ptr<uchar>(y);
+    uchar* label = part.ptr<uchar>(y);
     const uchar* in_torso = torso_mask.ptr<uchar>(y);
     for (int x = x_begin; x < x_end; ++x) {
       const Vec p(static_cast<float>(x), static_cast<float>(y));
@@ -168,9 +171,10 @@ PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, 
           contested.at<uchar>(y, x) = 255;
       }
       mx[x] = q.x(), my[x] = q.y(), cov[x] = 255;
+      label[x] = static_cast<uchar>(best >= 0 ? best + 1 : kTorsoPart);
     }
   }
-  return {map_x, map_y, coverage, contested};
+  return {map_x, map_y, coverage, contested, part};
 }
 
 cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const BodyKeypoints& to, int size) {

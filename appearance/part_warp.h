@@ -19,6 +19,7 @@
 //   cv::Mat w = warp_parts(appearance_crop, appearance_joints, pose_joints, 128);  // CV_8UC4
 #pragma once
 
+#include <cstdint>
 #include <vector>
 
 #include <opencv2/core/mat.hpp>
@@ -41,10 +42,15 @@ cv::Mat warp_parts(const cv::Mat& appearance, const BodyKeypoints& from, const B
 // map_x, map_y CV_32F size x size (appearance px of each target pixel), coverage CV_8U (255 = a part);
 // contested CV_8U: 255 where an arm whose bone lies over the torso's quadrilateral took a pixel of it (an arm over the body:
 // whether it is in front is not known here).
+// part CV_8U: which part took each pixel (0 = none, 1 + the limb's index in the list above, or
+// kTorsoPart), so a caller can tell where one part's warp meets another's.
 // warp_parts(a, from, to, size) = cv::remap(a, map_x, map_y, INTER_LINEAR) where covered, else 0.
 struct PartWarpMaps {
-  cv::Mat map_x, map_y, coverage, contested;
+  cv::Mat map_x, map_y, coverage, contested, part;
 };
+// The labels of `part`: limbs in the order of the comment above (right upper arm, forearm, left
+// upper arm, forearm, right thigh, shin, left thigh, shin, neck, head), then the torso.
+enum PartLabel : uint8_t { kNoPart = 0, kHeadPart = 10, kTorsoPart = 11 };
 PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, int size);
 
 // CV_8UC4 warps -> [B, 4, S, S]: RGB in [-1, 1] (0 where not covered), coverage in [0, 1].

@@ -186,6 +186,57 @@ TEST(NativeRender, APerfectLowResolutionRenderGetsTheFramesDetailBack) {
   EXPECT_EQ(cv::norm(native_crop(low, box, pose, &reference, off).bgr, up.bgr, cv::NORM_INF), 0);
 }
 
+// Where two parts' warps meet and disagree (the reference's head turned aside from its neck: the
+// face would end in a line across the neck), the output is the render; away from the seam the
+// frame's detail is there as before.
+TEST(NativeRender, AWarpSeamFadesIntoTheRender) {
+  const cv::Mat frame = video_frame("videos/ubc_fashion/91-3003CN5S.mp4", 60);
+  const BodyKeypoints pose = standing(230, 200, 600);
+  const CropBox box = crop_box_for(pose, {});
+  const NativeReference reference_in_line{frame, pose, box};
+  NativeReference reference = reference_in_line;
+  reference.joints.px[kNeckNose] += Eigen::Vector2f(45, 0), reference.joints.px[kHeadTop] += Eigen::Vector2f(110, 10);
+  DetailOptions options;
+  ASSERT_LT(pose_distance(reference.joints, pose), options.pose_near);
+  const int N = native_side(box, options);
+  RenderedCrop low;
+  cv::resize(crop_image(frame, box, N), low.bgr, cv::Size(128, 128), 0, 0, cv::INTER_AREA);
+  low.alpha = cv::Mat(128, 128, CV_8U, cv::Scalar(255));
+  const RenderedCrop up = native_crop(low, box, pose, nullptr, options);
+  const RenderedCrop out = native_crop(low, box, pose, &reference, options);
+  // The seams, as the maps have them: neighbours of two parts whose warps jump by more than 3 % of N.
+  const PartWarpMaps maps = part_warp_maps(to_crop(reference.joints, box, N), to_crop(pose, box, N), N);
+  cv::Mat seam = cv::Mat::zeros(N, N, CV_8U);
+  for (int y = 0; y + 1 < N; ++y)
+    for (int x = 0; x + 1 < N; ++x) {
+      if (!maps.coverage.at<uchar>(y, x) || maps.contested.at<uchar>(y, x)) continue;
+      for (const auto& [nx, ny] : {std::pair<int, int>{x + 1, y}, {x, y + 1}}) {
+        const float jump = std::fabs(maps.map_x.at<float>(ny, nx) - maps.map_x.at<float>(y, x)) +
+                           std::fabs(maps.map_y.at<float>(ny, nx) - maps.map_y.at<float>(y, x));
+        if (maps.coverage.at<uchar>(ny, nx) && maps.part.at<uchar>(ny, nx) != maps.part.at<uchar>(y, x) &&
+            jump > 0.03 * N)
+          seam.at<uchar>(y, x) = 255;
+      }
+    }
+  ASSERT_GT(cv::countNonZero(seam), N / 20) << "the turned head makes a seam at the neck";
+  int on_seam = 0, same = 0;
+  for (int y = 0; y < N; ++y)
+    for (int x = 0; x < N; ++x)
+      if (seam.at<uchar>(y, x)) ++on_seam, same += out.bgr.at<cv::Vec3b>(y, x) == up.bgr.at<cv::Vec3b>(y, x);
+  EXPECT_EQ(same, on_seam) << "the render, not the warp, on the seam";
+  // Away from it (the lower torso and legs) the detail is what the reference with its head in
+  // line gives, and it is there.
+  const RenderedCrop plain = native_crop(low, box, pose, &reference_in_line, options);
+  cv::Mat far = maps.coverage.clone();
+  far(cv::Rect(0, 0, N, cvRound(to_crop(pose, box, N).px[kSpine].y()))).setTo(0);
+  ASSERT_GT(cv::countNonZero(far), N * N / 50);
+  cv::Mat differs, detail;
+  cv::cvtColor(cv::abs(out.bgr - plain.bgr) + cv::abs(plain.bgr - out.bgr), differs, cv::COLOR_BGR2GRAY);
+  EXPECT_EQ(cv::countNonZero(differs & far), 0);
+  cv::cvtColor(cv::abs(plain.bgr - up.bgr) + cv::abs(up.bgr - plain.bgr), detail, cv::COLOR_BGR2GRAY);
+  EXPECT_GT(cv::countNonZero(detail & far), cv::countNonZero(far) / 10);
+}
+
 TEST(NativeRender, CleanAlphaRemovesAStrayIslandAndKeepsTheBody) {
   const BodyKeypoints pose = standing(14, 10, 100);
   cv::Mat alpha = cv::Mat::zeros(128, 128, CV_8U);
