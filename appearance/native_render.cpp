@@ -76,32 +76,38 @@ PartWarpMaps aligned(const PartWarpMaps& maps, const cv::Mat& warp, const cv::Ma
   return out;
 }
 
-// A weight at N px for the warp's detail: 0 on a seam, where two parts' warps meet and jump apart
-// (transforms that disagree: a face cut off at the neck, a shoulder's edge across the dress), rising
-// to 1 at `band` px from it, so the warp fades into the render there instead of ending in a line.
-// Within a part the neighbours' maps differ by the size ratio; a jump counts from 1 % of the crop.
-cv::Mat seam_fade(const PartWarpMaps& maps) {
+// A weight for the warp's detail over `roi` (the coverage's box): 0 on a seam, where two parts'
+// warps meet and jump apart (transforms that disagree: a face cut off at the neck, a shoulder's
+// edge across the dress), rising to 1 at `band` px from it, so the warp fades into the render there
+// instead of ending in a line. Within a part the neighbours' maps differ by the size ratio; a jump
+// counts from 1 % of the crop. Empty where there is no seam.
+cv::Mat seam_fade(const PartWarpMaps& maps, const cv::Rect& roi) {
   const int N = maps.coverage.rows;
   const float jump = std::max(8.0f, 0.01f * N), band = std::max(4.0f, 0.015f * N);
-  cv::Mat away(N, N, CV_8U, cv::Scalar(255));
+  // The distance is taken at a quarter of the resolution (a full-size transform cost more than
+  // the rest of the detail): a block with a seam pixel is 0, and so is each block next to one, so
+  // the fade scaled back up is 0 on every seam pixel.
+  constexpr int kBlock = 4;
+  cv::Mat away((roi.height + kBlock - 1) / kBlock, (roi.width + kBlock - 1) / kBlock, CV_8U, cv::Scalar(255));
   bool any = false;
-  for (int y = 0; y + 1 < N; ++y) {
+  for (int y = roi.y; y < roi.y + roi.height && y + 1 < N; ++y) {
     const float *mx = maps.map_x.ptr<float>(y), *my = maps.map_y.ptr<float>(y);
     const float *mx1 = maps.map_x.ptr<float>(y + 1), *my1 = maps.map_y.ptr<float>(y + 1);
     const uchar *c = maps.coverage.ptr<uchar>(y), *c1 = maps.coverage.ptr<uchar>(y + 1);
     const uchar *p = maps.part.ptr<uchar>(y), *p1 = maps.part.ptr<uchar>(y + 1);
-    uchar* a = away.ptr<uchar>(y);
-    for (int x = 0; x + 1 < N; ++x) {
+    uchar* a = away.ptr<uchar>((y - roi.y) / kBlock);
+    for (int x = roi.x; x < roi.x + roi.width && x + 1 < N; ++x) {
       if (!c[x]) continue;
       const bool right = c[x + 1] && p[x + 1] != p[x] && std::fabs(mx[x + 1] - mx[x]) + std::fabs(my[x + 1] - my[x]) > jump;
       const bool down = c1[x] && p1[x] != p[x] && std::fabs(mx1[x] - mx[x]) + std::fabs(my1[x] - my[x]) > jump;
-      if (right || down) a[x] = 0, any = true;
+      if (right || down) a[(x - roi.x) / kBlock] = 0, any = true;
     }
   }
   if (!any) return {};
-  cv::Mat distance;
+  cv::Mat distance, fade;
   cv::distanceTransform(away, distance, cv::DIST_L2, 3);
-  return cv::min(distance / band, 1.0);
+  cv::resize(cv::max((distance - 1) * (kBlock / band), 0.0), fade, roi.size(), 0, 0, cv::INTER_LINEAR);
+  return cv::min(fade, 1.0);
 }
 
 }  // namespace
@@ -180,8 +186,7 @@ RenderedCrop native_crop(const RenderedCrop& low, const CropBox& box, const Body
   g = g.mul(inside32) * strength;
   cv::Mat g_big;
   cv::resize(g, g_big, cv::Size(N, N), 0, 0, cv::INTER_LINEAR);
-  const cv::Mat fade = seam_fade(maps);
-  if (!fade.empty()) g_big = g_big.mul(fade);
+  if (const cv::Mat fade = seam_fade(maps, roi); !fade.empty()) g_big(roi) = g_big(roi).mul(fade);
 
   // 4. The bands swapped, in one pass over the warp's footprint, where the render's alpha and the
   // warp's coverage are: out = R + g ((W - R) - (1 - colour) (LP(W) - LP(R))).
