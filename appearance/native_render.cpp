@@ -107,7 +107,11 @@ cv::Mat seam_fade(const PartWarpMaps& maps, const cv::Rect& roi) {
   cv::Mat distance, fade;
   cv::distanceTransform(away, distance, cv::DIST_L2, 3);
   cv::resize(cv::max((distance - 1) * (kBlock / band), 0.0), fade, roi.size(), 0, 0, cv::INTER_LINEAR);
-  return cv::min(fade, 1.0);
+  fade = cv::min(fade, 1.0);
+  // The face keeps its detail to its edge (faded, a face was a blur): the other side of its seam
+  // fades, and the colour step the seam drew there goes with it.
+  fade.setTo(1.0, (maps.part(roi) == kHeadPart) | (maps.part(roi) == kNeckPart));
+  return fade;
 }
 
 }  // namespace

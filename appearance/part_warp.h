@@ -50,7 +50,7 @@ struct PartWarpMaps {
 };
 // The labels of `part`: limbs in the order of the comment above (right upper arm, forearm, left
 // upper arm, forearm, right thigh, shin, left thigh, shin, neck, head), then the torso.
-enum PartLabel : uint8_t { kNoPart = 0, kHeadPart = 10, kTorsoPart = 11 };
+enum PartLabel : uint8_t { kNoPart = 0, kNeckPart = 9, kHeadPart = 10, kTorsoPart = 11 };
 PartWarpMaps part_warp_maps(const BodyKeypoints& from, const BodyKeypoints& to, int size);
 
 // CV_8UC4 warps -> [B, 4, S, S]: RGB in [-1, 1] (0 where not covered), coverage in [0, 1].

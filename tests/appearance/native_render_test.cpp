@@ -187,8 +187,8 @@ TEST(NativeRender, APerfectLowResolutionRenderGetsTheFramesDetailBack) {
 }
 
 // Where two parts' warps meet and disagree (the reference's head turned aside from its neck: the
-// face would end in a line across the neck), the output is the render; away from the seam the
-// frame's detail is there as before.
+// face would end in a line across the neck), the output is the render on the seam's body side (the
+// face keeps its own detail); away from the seam the frame's detail is there as before.
 TEST(NativeRender, AWarpSeamFadesIntoTheRender) {
   const cv::Mat frame = video_frame("videos/ubc_fashion/91-3003CN5S.mp4", 60);
   const BodyKeypoints pose = standing(230, 200, 600);
@@ -214,11 +214,15 @@ TEST(NativeRender, AWarpSeamFadesIntoTheRender) {
         const float jump = std::fabs(maps.map_x.at<float>(ny, nx) - maps.map_x.at<float>(y, x)) +
                            std::fabs(maps.map_y.at<float>(ny, nx) - maps.map_y.at<float>(y, x));
         if (maps.coverage.at<uchar>(ny, nx) && maps.part.at<uchar>(ny, nx) != maps.part.at<uchar>(y, x) &&
-            jump > 0.03 * N)
-          seam.at<uchar>(y, x) = 255;
+            jump > 0.03 * N) {
+          const bool face = maps.part.at<uchar>(y, x) == kHeadPart || maps.part.at<uchar>(y, x) == kNeckPart;
+          if (face) seam.at<uchar>(ny, nx) = 255;  // the side that fades: the face keeps its detail
+          else seam.at<uchar>(y, x) = 255;
+        }
       }
     }
   ASSERT_GT(cv::countNonZero(seam), N / 20) << "the turned head makes a seam at the neck";
+  seam.setTo(0, (maps.part == kHeadPart) | (maps.part == kNeckPart));
   int on_seam = 0, same = 0;
   for (int y = 0; y < N; ++y)
     for (int x = 0; x < N; ++x)
