@@ -393,12 +393,18 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   // whole path, at full stride, stays seen longest — a walk across a narrow frame turns into the
   // depth the camera sees, and keeps its stride (and so its behavior) where a late swerve or a
   // shortened stride would not. Ties go to the smallest turn.
-  auto plan_at = [&](double goal, int64_t t) { return std::copysign(std::min(std::abs(goal), max_turn * t), goal); };
+  // With face_the_plan the turn is made before the first frame: the body starts facing the way the
+  // plan goes (a turn about the vertical is no change of posture, and the behavior encoder reads
+  // each window in its own heading), so the first window is walked as the source walked it.
+  auto plan_at = [&](double goal, int64_t t) {
+    return o.face_the_plan ? goal : std::copysign(std::min(std::abs(goal), max_turn * t), goal);
+  };
   double goal = 0;
   {
     int64_t best = -1;
     for (int k = 0; k <= 24; ++k) {
       const double g = (k % 2 ? 1 : -1) * ((k + 1) / 2) * M_PI / 12;  // 0, ±15°, ±30°, ... ±180°
+      if (o.face_the_plan && !scene.sees(placed(snapped, 0, start, g))) continue;
       Eigen::Vector2d p = start;
       int64_t seen = 0;
       for (int64_t t = 0; t + 1 < T; ++t, ++seen) {
@@ -410,6 +416,11 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
     }
   }
   out.planned_turn_deg = goal * 180 / M_PI;
+  if (o.face_the_plan) {
+    heading = goal;
+    set_frame(out.motion, 0, placed(snapped, 0, start, heading));
+    out.max_turn_deg = std::abs(heading) * 180 / M_PI;
+  }
   for (int64_t t = 0; t + 1 < T; ++t) {
     // Follow the plan while the path ahead stays seen; else turn the way that keeps it longer.
     const double wanted = plan_at(goal, t + 1);

@@ -11,7 +11,8 @@
 //             person came in their own video (× nearest_factor). First a plan: the one turn at the
 //             start (multiples of 15°, ties to the smallest) after which the path at full stride
 //             stays seen longest — a walk across a narrow frame turns into its depth and keeps its
-//             stride. Then, where the path would still leave, the body turns (at most
+//             stride; the start posture is turned by it about the vertical from frame 0
+//             (face_the_plan). Then, where the path would still leave, the body turns (at most
 //             max_turn_deg_s, the joints rotated with the path, so it walks where it faces) and,
 //             where turning cannot keep it inside, its stride shortens (scale < 1) down to
 //             stepping in place.
@@ -61,6 +62,9 @@ struct PlacementOptions {
   double margin = 0.03;            // share of the frame's width / height the body keeps from the edges
   double nearest_factor = 0.9;     // depth >= this × the target person's nearest depth in their video
   double max_turn_deg_s = 90;      // steering: the fastest turn of the path (and body)
+  bool face_the_plan = true;       // the plan's turn is the start posture's facing (turned about the
+                                   // vertical from frame 0, the behavior unchanged) rather than a
+                                   // turn walked in the first window (d_β +270 % on a walk: results/placement.md)
   double lookahead_s = 1.0;        // steering: how far ahead the path is checked
   bool plant_feet = true;          // the contact-foot correction
   bool lift_feet = false;          // ... also lifting contact feet onto the floor frame by frame

@@ -104,8 +104,26 @@ TEST(Placement, ANarrowFrameKeepsAWalkerInsideWhereTheSourcesMetresLeaveIt) {
   EXPECT_EQ(source.motion.xyz, walker.xyz) << "source: the model's metres as they are";
   EXPECT_GT(check(source.motion, target).first, 60);
   const Placement scene = place_motion(walker, target, 0, RootMode::kScene, no_planting());
-  for (int j = 0; j < 17; ++j) EXPECT_EQ(scene.motion.at(0, j), walker.at(0, j)) << "frame 0 is the target's posture";
+  // Frame 0 is the target's posture, turned about the vertical through its pelvis to face the way
+  // the plan walks (face_the_plan): the same heights, the same distances from the pelvis.
+  ASSERT_NE(scene.planned_turn_deg, 0) << "a walk out of a narrow frame turns into its depth";
+  const double a = scene.planned_turn_deg * M_PI / 180;
+  const Eigen::Vector3f pelvis = walker.at(0, h36m::kPelvis);
+  for (int j = 0; j < 17; ++j) {
+    const Eigen::Vector3f d = walker.at(0, j) - pelvis, e = scene.motion.at(0, j) - pelvis;
+    EXPECT_NEAR(e.y(), d.y(), 1e-6);
+    EXPECT_NEAR(e.x(), std::cos(a) * d.x() + std::sin(a) * d.z(), 1e-5);
+    EXPECT_NEAR(e.z(), -std::sin(a) * d.x() + std::cos(a) * d.z(), 1e-5);
+  }
+  EXPECT_NEAR(scene.max_turn_deg, std::abs(scene.planned_turn_deg), 1e-9) << "the plan held: no further turn";
   EXPECT_EQ(check(scene.motion, target).first, 0);
+  // Turned on the way instead (the body walks the turn in its first window): frame 0 is the
+  // target's posture as it is.
+  PlacementOptions walked = no_planting();
+  walked.face_the_plan = false;
+  const Placement turning = place_motion(walker, target, 0, RootMode::kScene, walked);
+  for (int j = 0; j < 17; ++j) EXPECT_EQ(turning.motion.at(0, j), walker.at(0, j)) << "frame 0 is the target's posture";
+  EXPECT_EQ(check(turning.motion, target).first, 0);
   EXPECT_EQ(scene.region, "picture");
   EXPECT_TRUE(scene.max_turn_deg > 10 || scene.scale < 1) << "it turned or shortened its stride";
   // The vertical motion is the source's, on the target's floor (a constant shift, eased in over 0.5 s).
