@@ -574,10 +574,12 @@ void finish_run(const ReenactCliOptions& o, const GlobalOptions& g, json summary
     }
     if (!check_video.empty()) fs::remove(check_video);
     bar.finish();
-    summary["pose_consistency"] = {{"error_torso", c.error}, {"frozen_baseline_torso", c.frozen},
+    summary["pose_consistency"] = {{"error_torso", c.error}, {"error_torso_either_side", c.error_either_side},
+                                   {"frozen_baseline_torso", c.frozen},
                                    {"found_fraction", c.found_fraction}, {"frames", c.frames}};
-    spdlog::info("pose consistency: re-detected joints {:.3f} torso lengths from the rendered poses (a still person: "
-                 "{:.3f}), a person found on {:.0f} % of frames", c.error, c.frozen, 100 * c.found_fraction);
+    spdlog::info("pose consistency: re-detected joints {:.3f} torso lengths from the rendered poses ({:.3f} with either "
+                 "side's labels; a still person: {:.3f}), a person found on {:.0f} % of frames", c.error,
+                 c.error_either_side, c.frozen, 100 * c.found_fraction);
   }
   summary["seconds"] = timings.to_json();
   const double total = std::chrono::duration<double>(Clock::now() - t0).count();

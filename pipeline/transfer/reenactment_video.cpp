@@ -34,6 +34,13 @@ double mean_distance(const BodyKeypoints& a, const BodyKeypoints& b, double unit
   return s / 17 / std::max(unit, 1.0);
 }
 
+// The same points with left and right labels exchanged (a body read facing the other way).
+BodyKeypoints sides_swapped(const BodyKeypoints& k) {
+  BodyKeypoints s = k.mirrored(0);  // labels swapped, x mirrored about -0.5 ...
+  for (Eigen::Vector2f& p : s.px) p.x() = -1 - p.x();  // ... and back
+  return s;
+}
+
 }  // namespace
 
 ImageAlignment start_alignment(const TrackedVideo& target, int64_t at) {
@@ -292,7 +299,7 @@ PoseConsistency pose_consistency(const std::string& video, const std::vector<Bod
   } catch (const Error& e) {  // nobody found on any frame: a result, not an error
     if (e.code() != ErrorCode::kNoPerson) throw;
   }
-  double err = 0, frozen = 0;
+  double err = 0, either = 0, frozen = 0;
   int64_t found = 0;
   c.frames = v.frames() > 0 ? v.frames() : io::probe_video(video).frame_count;
   c.frames = std::min<int64_t>(c.frames, static_cast<int64_t>(expected.size()));
@@ -305,11 +312,14 @@ PoseConsistency pose_consistency(const std::string& video, const std::vector<Bod
       for (int j = 0; j < 33; ++j) px[j] = v.track.frames[t].landmarks.body[j].image_px.head<2>();
       BodyKeypoints got;
       got.px = pose::h36m_from_blazepose(px);
-      err += mean_distance(got, e, unit);
+      const double d = mean_distance(got, e, unit);
+      err += d;
+      either += std::min(d, mean_distance(sides_swapped(got), e, unit));
       ++found;
     }
   }
   c.error = found > 0 ? err / found : std::nan("");
+  c.error_either_side = found > 0 ? either / found : std::nan("");
   c.frozen = c.frames > 0 ? frozen / c.frames : std::nan("");
   c.found_fraction = c.frames > 0 ? double(found) / c.frames : 0;
   return c;

@@ -147,8 +147,11 @@ cv::Mat draw_skeleton(const cv::Mat& image, const appearance::BodyKeypoints& joi
 // the mean joint distance in torso lengths (pelvis-thorax of the expected pose) over the frames
 // where a person was found, and that fraction of frames. `frozen` is the same distance between
 // the start posture and each expected pose: what a renderer ignoring the poses would score.
+// `error_either_side`: the same with each frame's detection taken with its left and right labels
+// as found or exchanged, whichever is nearer — a body walking away from the camera is often read
+// facing it (its sides swapped), which `error` counts as a wrong pose.
 struct PoseConsistency {
-  double error = 0, frozen = 0, found_fraction = 0;
+  double error = 0, error_either_side = 0, frozen = 0, found_fraction = 0;
   int64_t frames = 0;
 };
 PoseConsistency pose_consistency(const std::string& video, const std::vector<appearance::BodyKeypoints>& expected,

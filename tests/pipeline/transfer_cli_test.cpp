@@ -84,6 +84,9 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_GE(pc["found_fraction"].get<double>(), 0.9);
   EXPECT_LT(pc["error_torso"].get<double>(), 0.3);
   EXPECT_LT(pc["error_torso"].get<double>(), 0.5 * pc["frozen_baseline_torso"].get<double>());
+  // Each frame's nearer of the two side labellings: never further, and not nothing.
+  EXPECT_LE(pc["error_torso_either_side"].get<double>(), pc["error_torso"].get<double>());
+  EXPECT_GT(pc["error_torso_either_side"].get<double>(), 0.01);
   // Behavior codes of the one window, and its distance to the source's.
   ASSERT_EQ(j["windows"].size(), 1u);
   EXPECT_GT(j["windows"][0]["d_beta"].get<double>(), 0);
