@@ -64,7 +64,7 @@ struct PlacementOptions {
   double max_turn_deg_s = 90;      // steering: the fastest turn of the path (and body)
   bool face_the_plan = true;       // the plan's turn is the start posture's facing (turned about the
                                    // vertical from frame 0, the behavior unchanged) rather than a
-                                   // turn walked in the first window (d_β +270 % on a walk: results/placement.md)
+                                   // turn walked in the first window (a walk's mean d_β 3.50 instead of 7.95: results/placement.md)
   double lookahead_s = 1.0;        // steering: how far ahead the path is checked
   bool plant_feet = true;          // the contact-foot correction
   bool lift_feet = false;          // ... also lifting contact feet onto the floor frame by frame
