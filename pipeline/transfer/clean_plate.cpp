@@ -17,10 +17,15 @@ void CleanPlateOptions::validate() const {
   if (!(inpaint_radius_px > 0)) throw Error(ErrorCode::kConfig, "clean plate inpaint_radius_px must be > 0");
   if (reliable_samples < 1) throw Error(ErrorCode::kConfig, "clean plate reliable_samples must be >= 1");
   if (!(fsr_min_ring_gradient >= 0)) throw Error(ErrorCode::kConfig, "clean plate fsr_min_ring_gradient must be >= 0");
+  if (!(shadow_close_fraction >= 0 && shadow_close_fraction <= 2))
+    throw Error(ErrorCode::kConfig, "clean plate shadow_close_fraction must be in [0, 2]");
+  if (!(plain_edge_share >= 0 && plain_edge_share <= 1))
+    throw Error(ErrorCode::kConfig, "clean plate plain_edge_share must be in [0, 1]");
 }
 
 namespace {
 void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOptions& options);
+double lift_shadows(cv::Mat& bgr, const cv::Mat& covered, double person_px, const CleanPlateOptions& options);
 }
 
 CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vector<cv::Mat>& masks,
@@ -87,6 +92,19 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
     plate.bgr = push_pull_fill(plate.bgr, trust);
     if (options.fill == PlateFill::kFrequencySelective && holes > 0) continue_edges(plate.bgr, trust < 1.0f, options);
   }
+  if (options.shadow_close_fraction > 0 && holes < size.area() && edge_share(plate.bgr) < options.plain_edge_share) {
+    // Where the person ever was (their dilated mask on any sample), and their height in px.
+    cv::Mat covered(size, CV_8U, cv::Scalar(0));
+    std::vector<int> heights;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      covered |= free[i] == 0;
+      if (!masks[i].empty() && cv::countNonZero(masks[i] > 127) > 0) heights.push_back(cv::boundingRect(masks[i] > 127).height);
+    }
+    if (!heights.empty()) {
+      std::nth_element(heights.begin(), heights.begin() + heights.size() / 2, heights.end());
+      plate.shadow_lift = lift_shadows(plate.bgr, covered, heights[heights.size() / 2], options);
+    }
+  }
   plate.hole_contrast = region_contrast(plate.bgr, plate.holes);
   plate.hole_texture_ratio = region_texture_ratio(plate.bgr, plate.holes);
   return plate;
@@ -139,7 +157,52 @@ void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOption
   fsr.copyTo(bgr, selected);
 }
 
+// The plain backdrop's brightness inside `covered` lifted to its grey closing (an ellipse of
+// shadow_close_fraction × person_px: dark features narrower than that go, a step such as the
+// wall's foot stays), as a smoothed ratio applied to B, G and R alike (a shadow dims, it does not
+// tint), faded in at the region's edge. Returns the mean grey levels added inside `covered`.
+double lift_shadows(cv::Mat& bgr, const cv::Mat& covered, double person_px, const CleanPlateOptions& options) {
+  const int k = std::max(3, static_cast<int>(std::lround(options.shadow_close_fraction * person_px)) | 1);
+  cv::Mat grey, g32, smooth, closed;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(g32, CV_32F);
+  // A closing follows the noise's peaks: on the noise-free grey, and a lift below kNoiseGrey is none.
+  constexpr double kNoiseGrey = 2;
+  cv::GaussianBlur(g32, smooth, cv::Size(), 2.0);
+  cv::morphologyEx(smooth, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  cv::Mat target = cv::max(closed - kNoiseGrey, smooth);
+  cv::Mat ratio = cv::min(target / cv::max(smooth, 1.0), 1.5);
+  cv::GaussianBlur(ratio, ratio, cv::Size(), k / 6.0);
+  cv::Mat weight;
+  cv::dilate(covered, weight, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k / 2 * 2 + 1, k / 2 * 2 + 1)));
+  weight.convertTo(weight, CV_32F, 1.0 / 255);
+  cv::GaussianBlur(weight, weight, cv::Size(), k / 6.0);
+  ratio = 1 + (ratio - 1).mul(weight);
+  cv::Mat lifted;
+  bgr.convertTo(lifted, CV_32FC3);
+  cv::Mat ratio3;
+  cv::merge(std::vector<cv::Mat>{ratio, ratio, ratio}, ratio3);
+  lifted = lifted.mul(ratio3);
+  lifted.convertTo(bgr, CV_8UC3);
+  if (cv::countNonZero(covered) == 0) return 0;
+  cv::Mat after_grey, raise;
+  cv::cvtColor(bgr, after_grey, cv::COLOR_BGR2GRAY);
+  cv::subtract(after_grey, grey, raise, cv::noArray(), CV_32F);
+  return cv::mean(raise, covered)[0];
+}
+
 }  // namespace
+
+double edge_share(const cv::Mat& plate) {
+  if (plate.empty()) return 1;
+  cv::Mat grey, gx, gy, magnitude;
+  if (plate.channels() == 3) cv::cvtColor(plate, grey, cv::COLOR_BGR2GRAY);
+  else grey = plate;
+  cv::Sobel(grey, gx, CV_32F, 1, 0, 3);
+  cv::Sobel(grey, gy, CV_32F, 0, 1, 3);
+  cv::magnitude(gx, gy, magnitude);
+  return static_cast<double>(cv::countNonZero(magnitude > 40)) / static_cast<double>(grey.total());
+}
 
 cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight) {
   // Level 0: the weighted image and its weights; each coarser level their area averages.

@@ -48,6 +48,14 @@ struct CleanPlateOptions {
   // levels) keeps the smooth fill: measured, plain studio walls 3.5–4.2, the dumbbell room's pillar
   // and floor 10.3, the test's brick wall 15 (docs/results/native.md).
   double fsr_min_ring_gradient = 6;
+  // A plain backdrop (edge_share below plain_edge_share, a seamless studio wall) keeps the person's
+  // shadow where they stayed: the few free samples near the body are darker than the wall, and
+  // the plate shows a dark figure where the re-enacted body has moved away (~10 grey levels in
+  // `make demo`). There, within the region the person ever covered, the plate's brightness is
+  // lifted to its closing (a dark feature narrower than shadow_close_fraction × the person's
+  // height goes; edges and gradients stay), the ratio smoothed, the colours kept. 0 = off.
+  double shadow_close_fraction = 0.35;
+  double plain_edge_share = 0.01;
   void validate() const;       // Error(kConfig)
 };
 
@@ -61,7 +69,14 @@ struct CleanPlate {
   // How much detail it has beside the scene around it: variance of the Laplacian inside ÷ in a
   // 30-px ring (0 = a smooth blur; 1 = as detailed as around it; 0 without holes).
   double hole_texture_ratio = 0;
+  // The plain backdrop's shadow lift (shadow_close_fraction): mean grey levels added inside the
+  // region the person covered (0 when not applied).
+  double shadow_lift = 0;
 };
+
+// Share of a plate's pixels on an edge (3x3 Sobel magnitude > 40): a seamless studio backdrop is
+// ~0.0001, a room 0.1-0.25. 1 for an empty plate (unknown: not plain).
+double edge_share(const cv::Mat& plate);
 
 // Pixels of `bgr` (CV_8UC3) weighted by `weight` (CV_32F in [0, 1]; 1 = keep as is, 0 = unknown)
 // completed by a push-pull pyramid: at each level, value = the level's weighted mean where it has

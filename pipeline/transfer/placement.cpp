@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "io/core/error.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "pipeline/transfer/reenactment_video.h"
 
 namespace reenact::pipeline {
@@ -215,17 +216,6 @@ void PlacementOptions::validate() const {
   if (!(allowed_tilt_deg >= 0 && allowed_tilt_deg <= 90)) bad("allowed_tilt_deg must be in [0, 90]");
   if (!(upright_ease_s >= 0)) bad("upright_ease_s must be >= 0");
   if (!(plain_edge_share >= 0 && plain_edge_share <= 1)) bad("plain_edge_share must be in [0, 1]");
-}
-
-double edge_share(const cv::Mat& plate) {
-  if (plate.empty()) return 1;
-  cv::Mat grey, gx, gy, magnitude;
-  if (plate.channels() == 3) cv::cvtColor(plate, grey, cv::COLOR_BGR2GRAY);
-  else grey = plate;
-  cv::Sobel(grey, gx, CV_32F, 1, 0, 3);
-  cv::Sobel(grey, gy, CV_32F, 0, 1, 3);
-  cv::magnitude(gx, gy, magnitude);
-  return static_cast<double>(cv::countNonZero(magnitude > 40)) / static_cast<double>(grey.total());
 }
 
 double floor_height(const PoseSequence& body) {

@@ -107,10 +107,6 @@ struct Placement {
 Placement place_motion(const PoseSequence& result, const TrackedVideo& target, int64_t at, RootMode mode,
                        const PlacementOptions& options);
 
-// Share of a plate's pixels on an edge (3x3 Sobel magnitude > 40): a seamless studio backdrop is
-// ~0.0001, a room 0.1-0.25. 1 for an empty plate (unknown: not plain).
-double edge_share(const cv::Mat& plate);
-
 // The target's floor height: the level of its feet over the frames where they are lowest.
 double floor_height(const PoseSequence& body);
 FootStats foot_stats(const PoseSequence& seq, double floor_y, const PlacementOptions& options = {});

@@ -152,6 +152,66 @@ TEST(CleanPlate, APlainWallKeepsTheSmoothFill) {
   EXPECT_LT(chosen.hole_contrast, 1.0);
 }
 
+// A person who stays in front of a plain wall casts a shadow beside them on every frame: the plate
+// loses most of it (within 5 grey levels of the wall, from 12 below), the wall's foot (a step of 40 grey
+// levels to the floor) stays as sharp as it is away from the person, and a wall with edges is left
+// as it is.
+TEST(CleanPlate, APlainWallLosesThePersonsShadowAndKeepsItsFloorLine) {
+  auto scene = [](bool boards) {
+    cv::Mat wall(240, 320, CV_8UC3, cv::Scalar(200, 195, 210));
+    wall(cv::Rect(0, 170, 320, 70)).setTo(cv::Scalar(240, 238, 245));  // the floor, brighter
+    if (boards)
+      for (int x = 0; x < 320; x += 16) cv::line(wall, {x, 0}, {x, 169}, cv::Scalar(90, 90, 90), 2);
+    cv::Mat noise(wall.size(), CV_8UC3);
+    cv::randn(noise, cv::Scalar::all(0), cv::Scalar::all(1));
+    return cv::Mat(wall + noise);
+  };
+  auto soft_shadow = [](const cv::Size& size, const cv::Rect& where) {  // 12 grey levels, soft edges
+    cv::Mat m = cv::Mat::zeros(size, CV_32F);
+    m(where).setTo(12.0);
+    cv::GaussianBlur(m, m, cv::Size(), 4.0);
+    cv::Mat m3, out;
+    cv::merge(std::vector<cv::Mat>{m, m, m}, m3);
+    m3.convertTo(out, CV_8UC3);
+    return out;
+  };
+  std::vector<cv::Mat> frames, masks;
+  const cv::Mat wall = scene(false);
+  for (int i = 0; i < 8; ++i) {
+    cv::Mat frame = wall.clone(), mask = cv::Mat::zeros(wall.size(), CV_8U);
+    const cv::Rect body(140 + i, 40, 30, 150);
+    mask(body).setTo(255);
+    frame -= soft_shadow(wall.size(), cv::Rect(body.x + 30, 60, 28, 120));  // on the wall beside her
+    frame.setTo(cv::Scalar(40, 30, 60), mask);
+    frames.push_back(frame), masks.push_back(mask);
+  }
+  CleanPlateOptions off;
+  off.shadow_close_fraction = 0;
+  const CleanPlate before = build_clean_plate(frames, masks, off), after = build_clean_plate(frames, masks, {});
+  const cv::Rect shadow(190, 80, 12, 80);  // free on every frame, and always in the shadow
+  const double wall_grey = cv::mean(wall(shadow))[0];
+  EXPECT_LT(cv::mean(before.bgr(shadow))[0], wall_grey - 9) << "without the lift the shadow stays";
+  EXPECT_GT(cv::mean(after.bgr(shadow))[0], wall_grey - 5.0);
+  EXPECT_LT(cv::mean(after.bgr(shadow))[0], wall_grey + 1.0) << "no paler than the wall";
+  EXPECT_GT(after.shadow_lift, 0);
+  // The floor line: the step across it under the person as away from them.
+  auto step = [](const cv::Mat& plate, int x) { return cv::mean(plate(cv::Rect(x, 174, 8, 6)))[0] - cv::mean(plate(cv::Rect(x, 160, 8, 6)))[0]; };
+  EXPECT_NEAR(step(after.bgr, 200), step(after.bgr, 20), 4.0);
+  EXPECT_GT(step(after.bgr, 200), 30);
+  // A wall with edges is not a plain backdrop: nothing is lifted.
+  const cv::Mat boards = scene(true);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    cv::Mat f = boards.clone();
+    f -= soft_shadow(boards.size(), cv::Rect(140 + static_cast<int>(i) + 30, 60, 28, 120));
+    f.setTo(cv::Scalar(40, 30, 60), masks[i]);
+    frames[i] = f;
+  }
+  ASSERT_GT(edge_share(boards), 0.01);
+  const CleanPlate room = build_clean_plate(frames, masks, {}), room_off = build_clean_plate(frames, masks, off);
+  EXPECT_EQ(room.shadow_lift, 0);
+  EXPECT_EQ(cv::norm(room.bgr, room_off.bgr, cv::NORM_INF), 0);
+}
+
 // The plate leaves out the feet's region as well as the mask: the hull of both feet's ankle, heel
 // and toe landmarks, grown by half a foot's length (white shoes the segmentation misses).
 TEST(CleanPlate, ThePlatesPersonMaskCoversTheFeet) {

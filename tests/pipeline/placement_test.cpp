@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "io/core/error.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "pipeline/transfer/reenactment_video.h"
 
 namespace reenact::pipeline {
