@@ -162,25 +162,33 @@ void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOption
 // wall's foot stays), as a smoothed ratio applied to B, G and R alike (a shadow dims, it does not
 // tint), faded in at the region's edge. Returns the mean grey levels added inside `covered`.
 double lift_shadows(cv::Mat& bgr, const cv::Mat& covered, double person_px, const CleanPlateOptions& options) {
-  const int k = std::max(3, static_cast<int>(std::lround(options.shadow_close_fraction * person_px)) | 1);
-  cv::Mat grey, g32, smooth, closed;
+  const double k = std::max(3.0, options.shadow_close_fraction * person_px);
+  // A shadow is smooth: the lift is found on the plate brought down so the kernel is ~31 px (an
+  // ellipse closing costs O(kernel) per pixel: 17 s at full size for a 1080p person) and scaled up.
+  const double scale = std::min(1.0, 31.0 / k);
+  const int ks = std::max(3, static_cast<int>(std::lround(k * scale)) | 1);
+  cv::Mat grey, small, small_covered;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  cv::Mat g32;
   grey.convertTo(g32, CV_32F);
+  cv::resize(g32, small, cv::Size(), scale, scale, cv::INTER_AREA);
+  cv::resize(covered, small_covered, small.size(), 0, 0, cv::INTER_AREA);
   // A closing follows the noise's peaks: on the noise-free grey, and a lift below kNoiseGrey is none.
   constexpr double kNoiseGrey = 2;
-  cv::GaussianBlur(g32, smooth, cv::Size(), 2.0);
-  cv::morphologyEx(smooth, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k, k)));
+  cv::Mat smooth, closed;
+  cv::GaussianBlur(small, smooth, cv::Size(), std::max(0.5, 2.0 * scale));
+  cv::morphologyEx(smooth, closed, cv::MORPH_CLOSE, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ks, ks)));
   cv::Mat target = cv::max(closed - kNoiseGrey, smooth);
   cv::Mat ratio = cv::min(target / cv::max(smooth, 1.0), 1.5);
-  cv::GaussianBlur(ratio, ratio, cv::Size(), k / 6.0);
+  cv::GaussianBlur(ratio, ratio, cv::Size(), ks / 6.0);
   cv::Mat weight;
-  cv::dilate(covered, weight, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(k / 2 * 2 + 1, k / 2 * 2 + 1)));
+  cv::dilate(small_covered > 0, weight, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(ks / 2 * 2 + 1, ks / 2 * 2 + 1)));
   weight.convertTo(weight, CV_32F, 1.0 / 255);
-  cv::GaussianBlur(weight, weight, cv::Size(), k / 6.0);
+  cv::GaussianBlur(weight, weight, cv::Size(), ks / 6.0);
   ratio = 1 + (ratio - 1).mul(weight);
-  cv::Mat lifted;
+  cv::resize(ratio, ratio, bgr.size(), 0, 0, cv::INTER_LINEAR);
+  cv::Mat lifted, ratio3;
   bgr.convertTo(lifted, CV_32FC3);
-  cv::Mat ratio3;
   cv::merge(std::vector<cv::Mat>{ratio, ratio, ratio}, ratio3);
   lifted = lifted.mul(ratio3);
   lifted.convertTo(bgr, CV_8UC3);
