@@ -84,10 +84,11 @@ PartWarpMaps aligned(const PartWarpMaps& maps, const cv::Mat& warp, const cv::Ma
 cv::Mat seam_fade(const PartWarpMaps& maps, const cv::Rect& roi) {
   const int N = maps.coverage.rows;
   const float jump = std::max(8.0f, 0.01f * N), band = std::max(4.0f, 0.015f * N);
-  // The distance is taken at a quarter of the resolution (a full-size transform cost more than
-  // the rest of the detail): a block with a seam pixel is 0, and so is each block next to one, so
-  // the fade scaled back up is 0 on every seam pixel.
-  constexpr int kBlock = 4;
+  // The distance is taken at half the resolution (at full size the transform cost more than the
+  // rest of the detail; at a quarter the fade's zero zone grew by up to 8 px: aerobics sharpness
+  // 0.248 against 0.253, L1 0.06726 against 0.06718, the same time): a block with a seam pixel is
+  // 0, and so is each block next to one, so the fade scaled back up is 0 on every seam pixel.
+  constexpr int kBlock = 2;
   cv::Mat away((roi.height + kBlock - 1) / kBlock, (roi.width + kBlock - 1) / kBlock, CV_8U, cv::Scalar(255));
   bool any = false;
   for (int y = roi.y; y < roi.y + roi.height && y + 1 < N; ++y) {
