@@ -29,6 +29,10 @@
 
 namespace reenact::pipeline {
 
+// A plate with edges (edge_share) on fewer pixels than this is a plain backdrop, a seamless studio
+// wall: the clean plate lifts the person's shadow from it, the placement lets a walk travel on it.
+constexpr double kPlainEdgeShare = 0.01;
+
 // How the pixels no frame shows (and those too few frames show) are filled.
 enum class PlateFill {
   kPushPull,            // a smooth push-pull pyramid from all around: no streaks, but every edge
@@ -55,7 +59,7 @@ struct CleanPlateOptions {
   // lifted to its closing (a dark feature narrower than shadow_close_fraction × the person's
   // height goes; edges and gradients stay), the ratio smoothed, the colours kept. 0 = off.
   double shadow_close_fraction = 0.35;
-  double plain_edge_share = 0.01;
+  double plain_edge_share = kPlainEdgeShare;
   void validate() const;       // Error(kConfig)
 };
 

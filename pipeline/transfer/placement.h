@@ -50,6 +50,7 @@
 #include <Eigen/Core>
 
 #include "io/core/pose_sequence.h"
+#include "pipeline/transfer/clean_plate.h"
 #include "pipeline/transfer/tracked_video.h"
 
 namespace reenact::pipeline {
@@ -73,7 +74,7 @@ struct PlacementOptions {
   bool upright = true;             // straighten a lean beyond allowed_tilt_deg
   double allowed_tilt_deg = 10;    // the lean the output may keep (transfer: the source's lean_deg)
   double upright_ease_s = 1.0;     // the straightening grows to its full angle over this long
-  double plain_edge_share = 0.01;  // a plate with edges (Sobel > 40) on fewer pixels than this is a
+  double plain_edge_share = kPlainEdgeShare;  // a plate with edges (Sobel > 40) on fewer pixels than this is a
                                    // plain backdrop: no floor to contradict a walk (see plain_share)
   void validate() const;           // Error(kUsage)
 };
