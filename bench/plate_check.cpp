@@ -49,13 +49,16 @@ int main(int argc, char** argv) {
     };
     pose::track_video(video, r.pose_options(), cb);
     const std::string name = std::filesystem::path(video).stem().string();
-    for (const pipeline::PlateFill fill : {pipeline::PlateFill::kPushPull, pipeline::PlateFill::kFrequencySelective}) {
+    for (const pipeline::PlateFill fill :
+         {pipeline::PlateFill::kPushPull, pipeline::PlateFill::kFrequencySelective, pipeline::PlateFill::kPatch}) {
       pipeline::CleanPlateOptions o;
       o.fill = fill;
       const auto t0 = std::chrono::steady_clock::now();
       const pipeline::CleanPlate p = pipeline::build_clean_plate(frames, masks, o);
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      const char* method = fill == pipeline::PlateFill::kPushPull ? "push-pull" : "frequency-selective";
+      const char* method = fill == pipeline::PlateFill::kPushPull             ? "push-pull"
+                           : fill == pipeline::PlateFill::kFrequencySelective ? "frequency-selective"
+                                                                              : "patch";
       std::printf("| %s | %s | %.1f | %.1f | %.2f | %.1f |\n", name.c_str(), method, 100 * p.hole_fraction,
                   p.hole_contrast, p.hole_texture_ratio, s);
       std::fflush(stdout);

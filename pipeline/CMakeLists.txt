@@ -13,6 +13,7 @@ add_library(reenact_pipeline
   render/loss_plot.cpp
   transfer/camera_motion.cpp
   transfer/clean_plate.cpp
+  transfer/patch_fill.cpp
   transfer/tracked_video.cpp
   transfer/reenactment_video.cpp
   transfer/backdrop.cpp

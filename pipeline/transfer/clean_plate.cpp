@@ -7,6 +7,7 @@
 #include <opencv2/xphoto/inpainting.hpp>
 
 #include "io/core/error.h"
+#include "pipeline/transfer/patch_fill.h"
 
 namespace reenact::pipeline {
 
@@ -90,7 +91,7 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
   plate.hole_fraction = static_cast<double>(holes) / size.area();
   if (holes < size.area()) {
     plate.bgr = push_pull_fill(plate.bgr, trust);
-    if (options.fill == PlateFill::kFrequencySelective && holes > 0) continue_edges(plate.bgr, trust < 1.0f, options);
+    if (options.fill != PlateFill::kPushPull && holes > 0) continue_edges(plate.bgr, trust < 1.0f, options);
   }
   if (options.shadow_close_fraction > 0 && holes < size.area() && edge_share(plate.bgr) < options.plain_edge_share) {
     // Where the person ever was (their dilated mask on any sample), and their height in px.
@@ -141,6 +142,10 @@ void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOption
     if (edges >= options.fsr_min_ring_gradient) selected(box) |= region;
   }
   if (cv::countNonZero(selected) == 0) return;
+  if (options.fill == PlateFill::kPatch) {  // every untrusted pixel is a guess: none is a source
+    bgr = patch_fill(bgr, selected, unknown, {});
+    return;
+  }
   // FSR's cost grows faster than the region's area (a 1080×1920 plate: 44 s): a frame is filled at
   // most 1280 px on its longer side (2.5 s there) and the fill upsampled into the region.
   const double scale = std::min(1.0, 1280.0 / std::max(bgr.cols, bgr.rows));

@@ -40,6 +40,8 @@ enum class PlateFill {
   kFrequencySelective,  // xphoto's frequency-selective reconstruction (Genser et al. 2018, fast
                         // mode): each block a sparse sum of the Fourier patterns of the pixels
                         // around it, so edges and stripes run on through the region
+  kPatch,               // patches of the plate around the region (patch_fill.h: PatchMatch, coarse
+                        // to fine): edges run on and the region takes the texture around it
 };
 
 struct CleanPlateOptions {
@@ -47,7 +49,7 @@ struct CleanPlateOptions {
   int min_samples = 1;         // free samples a pixel needs to be taken from the frames, else a hole
   double inpaint_radius_px = 5; // (unused since the push-pull fill; kept valid for old configs)
   int reliable_samples = 3;     // free samples for a pixel to be trusted in full (fewer: less)
-  PlateFill fill = PlateFill::kFrequencySelective;
+  PlateFill fill = PlateFill::kPatch;
   // (frequency-selective) a region whose 10-px ring has a mean Sobel gradient below this (grey
   // levels) keeps the smooth fill: measured, plain studio walls 3.5–4.2, the dumbbell room's pillar
   // and floor 10.3, the test's brick wall 15 (docs/results/native.md).

@@ -102,19 +102,23 @@ TEST(CleanPlate, APersonWhoNeverMovesLeavesNoSilhouette) {
   const double truth = region_contrast(background, plate.holes), before = region_contrast(telea, plate.holes);
   std::printf("[ plate ] never-seen region vs the ring around it: %.2f grey levels (the real background there "
               "%.2f, Telea's fill %.2f)\n", plate.hole_contrast, truth, before);
-  // The wall's baseboard runs through the figure: the frequency-selective fill continues it, where
+  // The wall's baseboard runs through the figure: the patch fill continues it, where
   // the smooth push-pull (the fill before) fades it into a pale figure — error against the real
   // background inside the region, and the region's contrast to its ring near the real one's
   // (a fill that stands out less than the real background would is a smooth blur, not a better one).
-  CleanPlateOptions smooth;
+  CleanPlateOptions smooth, fsr;
   smooth.fill = PlateFill::kPushPull;
-  const CleanPlate pushed = build_clean_plate(frames, masks, smooth);
+  fsr.fill = PlateFill::kFrequencySelective;
+  const CleanPlate pushed = build_clean_plate(frames, masks, smooth), fourier = build_clean_plate(frames, masks, fsr);
   const double error = error_in(plate.bgr, background, plate.holes);
-  std::printf("[ plate ] error against the real background in the region: %.2f grey levels (push-pull %.2f, Telea "
-              "%.2f); detail %.2f of the ring's (push-pull %.2f)\n", error, error_in(pushed.bgr, background, plate.holes),
+  std::printf("[ plate ] error against the real background in the region: %.2f grey levels (push-pull %.2f, FSR %.2f, "
+              "Telea %.2f); detail %.2f of the ring's (push-pull %.2f)\n", error,
+              error_in(pushed.bgr, background, plate.holes), error_in(fourier.bgr, background, plate.holes),
               error_in(telea, background, plate.holes), plate.hole_texture_ratio, pushed.hole_texture_ratio);
   EXPECT_LT(error, 0.5 * error_in(pushed.bgr, background, plate.holes));
-  EXPECT_LT(error, 1.25 * error_in(telea, background, plate.holes));  // about as near as Telea's (4.7 to 5.2)
+  // The patch fill (the default) nearer than the frequency-selective one and Telea's (3.3 vs 5.2 and 4.6).
+  EXPECT_LT(error, 0.8 * error_in(fourier.bgr, background, plate.holes));
+  EXPECT_LT(error, error_in(telea, background, plate.holes));
   EXPECT_LT(std::abs(plate.hole_contrast - truth), 3.0);
   EXPECT_GT(plate.hole_texture_ratio, 2 * pushed.hole_texture_ratio);
   // Nothing of the red figure is left anywhere.
