@@ -113,12 +113,12 @@ CleanPlate build_clean_plate(const std::vector<cv::Mat>& frames, const std::vect
 
 namespace {
 
-// The frequency-selective fill over the push-pull, of `unknown` (every pixel not trusted
-// in full). Per region (fragments within 8 px are one): FSR only where edges run up to it — the
+// The patch (or frequency-selective) fill over the push-pull, of `unknown` (every pixel not trusted
+// in full). Per region (fragments within 8 px are one): only where edges run up to it — the
 // mean Sobel gradient of its 10-px ring; around a plain surface the smooth fill is the right
 // answer, and FSR would carry the faint leftovers of the person's outline in the ring inwards (a
 // grey band on a studio wall). The regions kept smooth count as known to FSR, which then has
-// only the others to fill.
+// only the others to fill; the patch fill takes no source from any of them (they are guesses).
 void continue_edges(cv::Mat& bgr, const cv::Mat& unknown, const CleanPlateOptions& options) {
   cv::Mat grey, gx, gy, gradient, grouped, labels, stats, centroids;
   cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);

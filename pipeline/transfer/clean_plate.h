@@ -4,10 +4,11 @@
 // fewer than reliable_samples frames are trusted that much less (near where the person stays, the
 // few free samples often hold their shadow or blurred edge: a pale or dark silhouette). Both are
 // filled by a push-pull pyramid (the trusted pixels averaged level by level, each level's gaps
-// filled from the coarser one: smooth, without a diffusion's streaks), and by default then by a
-// frequency-selective reconstruction over it, which carries the edges around the region through
-// it (a smooth fill fades them, so a standing person's outline shows as a pale figure:
-// docs/results/native.md). hole_contrast and hole_texture_ratio report what remains.
+// filled from the coarser one: smooth, without a diffusion's streaks), and by default then, where
+// edges run up to a region, rebuilt from patches of the plate around it (patch_fill.h), which
+// carries the edges and the texture around the region through it (a smooth fill fades them, so a
+// standing person's outline shows as a pale figure; a frequency-selective one as a pale, blocky
+// column: docs/results/native.md). hole_contrast and hole_texture_ratio report what remains.
 //
 // In: frames (CV_8UC3, one size) and their person masks (CV_8U, 255 = person; empty = no person
 // on that frame); optionally per frame the pixels it saw at all (CV_8U, 255 = seen; not dilated:
@@ -50,7 +51,7 @@ struct CleanPlateOptions {
   double inpaint_radius_px = 5; // (unused since the push-pull fill; kept valid for old configs)
   int reliable_samples = 3;     // free samples for a pixel to be trusted in full (fewer: less)
   PlateFill fill = PlateFill::kPatch;
-  // (frequency-selective) a region whose 10-px ring has a mean Sobel gradient below this (grey
+  // (patch, frequency-selective) a region whose 10-px ring has a mean Sobel gradient below this (grey
   // levels) keeps the smooth fill: measured, plain studio walls 3.5–4.2, the dumbbell room's pillar
   // and floor 10.3, the test's brick wall 15 (docs/results/native.md).
   double fsr_min_ring_gradient = 6;
