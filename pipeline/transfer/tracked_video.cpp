@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <optional>
 
@@ -196,8 +197,14 @@ cv::Mat plate_person_mask(const pose::FramePose& pose, const cv::Mat& mask, cv::
       if (b[i].presence > 0.5f) feet.emplace_back(cvRound(b[i].image_px.x()), cvRound(b[i].image_px.y()));
   }
   if (feet.size() < 3 || foot < 2) return out;
-  // A foot's length below them too: the shadow and, on a glossy floor, the reflection of the feet
-  // (UBC-Fashion A's white floor mirrors her shoes; the plate kept them as a faint pink ghost).
+  // A foot's length below them too, and at least a tenth of the body's height (a foot seen from the
+  // front is a few px heel to toe): the shadow and, on a glossy floor, the reflection of the feet
+  // and shins (UBC-Fashion A's white floor mirrors her shoes and legs; the plate kept them as a
+  // faint pink ghost at the frame's foot).
+  float top = std::numeric_limits<float>::max(), bottom = 0;
+  for (const auto& l : pose.landmarks.body)
+    if (l.presence > 0.5f) top = std::min(top, l.image_px.y()), bottom = std::max(bottom, l.image_px.y());
+  foot = std::max(foot, bottom > top ? 0.1 * (bottom - top) : 0.0);
   for (size_t i = 0, n = feet.size(); i < n; ++i) feet.emplace_back(feet[i].x, feet[i].y + cvRound(foot));
   std::vector<cv::Point> hull;
   cv::convexHull(feet, hull);

@@ -238,6 +238,17 @@ TEST(CleanPlate, ThePlatesPersonMaskCoversTheFeet) {
   EXPECT_EQ(out.at<uint8_t>(233, 130), 255) << "a foot's length below them: the shadow, a glossy floor's reflection";
   EXPECT_EQ(out.at<uint8_t>(233, 60), 0);
   EXPECT_EQ(cv::countNonZero(out.rowRange(0, 30)), 0) << "nothing above the body";
+  // Seen from the front (heel and toe 3 px apart), a tenth of the body's height (nose to toe,
+  // 175 px) below the feet instead: the floor's reflection of the shins.
+  pose::FramePose front = p;
+  const float toes[6][2] = {{110, 200}, {140, 200}, {110, 212}, {140, 212}, {111, 215}, {141, 215}};
+  for (int i = 0; i < 6; ++i) front.landmarks.body[27 + i].image_px = {toes[i][0], toes[i][1], 0};
+  front.landmarks.body[0].image_px = {125, 40, 0};  // the nose
+  front.landmarks.body[0].presence = 0.9f;
+  const cv::Mat frontal = plate_person_mask(front, mask, size);
+  EXPECT_EQ(frontal.at<uint8_t>(230, 125), 255) << "17 px below the toes";
+  EXPECT_EQ(frontal.at<uint8_t>(239, 60), 0);
+  EXPECT_EQ(cv::countNonZero(frontal.rowRange(0, 30)), 0);
   p.found = false;
   EXPECT_EQ(cv::countNonZero(plate_person_mask(p, mask, size) != mask), 0) << "no pose: the mask alone";
 }
