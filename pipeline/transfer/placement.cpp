@@ -370,12 +370,18 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   Eigen::Vector2d pos = start;
   double heading = 0, scale = 1;
   out.placed_path.push_back(pos);
+  // Frame t at p is seen, or its posture does not fit even where the target stood (arms raised
+  // wide in a tight frame): the path is not to blame, and no turn or shortened stride would be
+  // the answer — a lateral raise onto a woman filling a portrait frame was turned 120° away.
+  auto fits = [&](int64_t t, const Eigen::Vector2d& p, double h) {
+    return scene.sees(placed(snapped, t, p, h)) || !scene.sees(placed(snapped, t, start, h));
+  };
   // Frames the path stays seen for, from frame t on, with this heading and stride scale.
   auto seen_for = [&](int64_t t, const Eigen::Vector2d& from, double h, double s) {
     Eigen::Vector2d p = from;
     for (int64_t k = 1; k <= ahead && t + k < T; ++k) {
       p += s * turn(out.source_path[t + k] - out.source_path[t + k - 1], h);
-      if (!scene.sees(placed(snapped, t + k, p, h))) return k - 1;
+      if (!fits(t + k, p, h)) return k - 1;
     }
     return ahead;
   };
@@ -400,7 +406,7 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
       for (int64_t t = 0; t + 1 < T; ++t, ++seen) {
         const double h = plan_at(g, t + 1);
         p += turn(out.source_path[t + 1] - out.source_path[t], h);
-        if (!scene.sees(placed(snapped, t + 1, p, h))) break;
+        if (!fits(t + 1, p, h)) break;
       }
       if (seen > best) best = seen, goal = g;
     }
@@ -425,7 +431,7 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
     // The next step itself leaves the picture: shorten the stride (down to stepping in place).
     const Eigen::Vector2d v = turn(out.source_path[t + 1] - out.source_path[t], heading);
     double s = std::min(1.0, scale + 0.05);  // a shortened stride recovers slowly
-    while (s > 0 && !scene.sees(placed(snapped, t + 1, pos + s * v, heading))) s = std::max(0.0, s - 0.25);
+    while (s > 0 && !fits(t + 1, pos + s * v, heading)) s = std::max(0.0, s - 0.25);
     scale = s;
     pos += s * v;
     out.scale = std::min(out.scale, s);

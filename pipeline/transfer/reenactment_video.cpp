@@ -69,6 +69,38 @@ ImageAlignment start_alignment(const TrackedVideo& target, int64_t at) {
   return a;
 }
 
+PoseSequence body_on_image_at(const TrackedVideo& target, int64_t at) {
+  if (at < 0 || at >= target.body.frames || !target.joints[at])
+    throw Error(ErrorCode::kInput, "frame " + std::to_string(at) + " of the target '" + target.video + "' has no pose");
+  PoseSequence out = target.body;
+  const BodyKeypoints& tracked = *target.joints[at];
+  const pose::LiftedCamera& cam = target.camera;
+  for (int j = 0; j < 17; ++j) {
+    // In the camera's frame (as LiftedCamera::project reads it), the point at the same depth on the pixel's ray.
+    const Eigen::Vector3d p = cam.up_from_camera.transpose() * out.at(at, j).cast<double>();
+    if (std::abs(p.z()) < 1e-6 || cam.focal_px <= 0) continue;
+    const Eigen::Vector2d px = tracked.px[j].cast<double>();
+    const Eigen::Vector3d on_ray((px.x() - cam.principal_px.x()) * p.z() / cam.focal_px,
+                                 (px.y() - cam.principal_px.y()) * p.z() / cam.focal_px, p.z());
+    // Seen (visibility >= 0.7): onto its pixel; unseen (<= 0.3): where the lift put it; between, between.
+    const double w = std::clamp((tracked.visibility[j] - 0.3) / 0.4, 0.0, 1.0);
+    out.set(at, j, (cam.up_from_camera * (p + w * (on_ray - p))).cast<float>());
+  }
+  return out;
+}
+
+double start_image_residual_px(const TrackedVideo& target, int64_t at) {
+  const ImageAlignment a = start_alignment(target, at);  // Error(kInput) without a pose
+  const BodyKeypoints& tracked = *target.joints[at];
+  double sum = 0, w = 0;
+  for (int j = 0; j < 17; ++j) {
+    const Eigen::Vector2d p = a.scale * target.camera.project(target.body.at(at, j).cast<double>()) + a.offset;
+    const double v = std::max(tracked.visibility[j], 0.05f);
+    sum += v * (p - tracked.px[j].cast<double>()).norm(), w += v;
+  }
+  return sum / w;
+}
+
 ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out,
                              const Backdrop* backdrop) {
   const ImageAlignment align = start_alignment(target, at);

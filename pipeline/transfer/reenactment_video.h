@@ -51,6 +51,19 @@ struct ImageAlignment {
 };
 ImageAlignment start_alignment(const TrackedVideo& target, int64_t at);
 
+// target.body with frame `at` moved onto the image: each joint slid, at its own depth, onto the
+// camera ray through its tracked pixel (a joint seen with visibility >= 0.7 wholly, one <= 0.3 not
+// at all: an unseen joint keeps its lifted place; between, in proportion).
+// The lifted body is BlazePose's metric world landmarks, whose projection is not the picture's: on
+// UBC-Fashion A (a model in heels filling a portrait frame) her projected ankles were 55 px above
+// her own and the head joint 20 px above it, so every rendered frame had shorter legs than the
+// woman the renderer was fitted on. The re-enactment starts from this posture and keeps its bone
+// lengths, so frame 0 is her as she stands in the picture. Error(kInput) if frame `at` has no pose.
+PoseSequence body_on_image_at(const TrackedVideo& target, int64_t at);
+// What that moves: the visibility-weighted mean distance (px) of the tracked joints at `at` from
+// the lifted posture projected and brought onto them by start_alignment.
+double start_image_residual_px(const TrackedVideo& target, int64_t at);
+
 // `motion`: 3D poses in target.body's frame (frame 0 = the target's posture at `at`); with a
 // backdrop the joints are placed on its frames (a hand-held target's camera moves them).
 // Error(kInput) if target frame `at` has no pose.

@@ -268,5 +268,56 @@ TEST(Placement, UnknownRootModeNamesTheChoices) {
   }
 }
 
+// A posture that does not fit the picture even where the target stood (arms raised wide in a
+// tight frame) is not the path's fault: no turn, no shortened stride.
+TEST(Placement, ArmsRaisedBeyondATightFrameTurnNobody) {
+  const TrackedVideo target = scene_target(camera(360, 640, 560, 0), 0, -1.5f, -3.5f);
+  PoseSequence raise = walk(target, {0.05f, 0}, 3);  // all but in place
+  for (int64_t t = 10; t < raise.frames; ++t)
+    for (int j : {h36m::kLWrist, h36m::kRWrist}) {
+      Eigen::Vector3f w = raise.at(t, j);
+      w.x() *= 6, w.y() = raise.at(t, h36m::kThorax).y();  // out to the sides, at shoulder height
+      raise.set(t, j, w);
+    }
+  ASSERT_GT(check(raise, target).first, 30) << "the raise itself leaves the picture";
+  const Placement scene = place_motion(raise, target, 0, RootMode::kScene, no_planting());
+  EXPECT_EQ(scene.planned_turn_deg, 0);
+  EXPECT_EQ(scene.max_turn_deg, 0);
+  EXPECT_EQ(scene.scale, 1);
+}
+
+// The lifted body's projection is not the picture's (BlazePose's world landmarks have their own
+// proportions): the start posture is slid onto the tracked pixels at its own depths, so frame 0
+// is the person as the picture shows her.
+TEST(Placement, TheStartPostureIsMovedOntoTheTrackedPixels) {
+  TrackedVideo target = scene_target(camera(480, 640, 700, 10), 0, -1.4f, -3.0f);
+  // The picture shows longer legs and a lower head joint than the lift (as on UBC-Fashion A).
+  auto& k = *target.joints[4];
+  for (int j : {h36m::kRAnkle, h36m::kLAnkle}) k.px[j].y() += 30;
+  k.px[h36m::kHeadTop].y() += 15;
+  k.visibility[h36m::kRWrist] = 0.5f;
+  k.px[h36m::kRWrist].x() += 20;
+  EXPECT_GT(start_image_residual_px(target, 4), 3);
+  const PoseSequence snapped = body_on_image_at(target, 4);
+  for (int j = 0; j < 17; ++j) {
+    const Eigen::Vector2d q = target.camera.project(snapped.at(4, j).cast<double>());
+    const Eigen::Vector2d lifted = target.camera.project(target.body.at(4, j).cast<double>());
+    const Eigen::Vector2d seen = k.px[j].cast<double>();
+    const Eigen::Vector2d want = j == h36m::kRWrist ? Eigen::Vector2d(0.5 * (lifted + seen)) : seen;
+    EXPECT_NEAR((q - want).norm(), 0, 0.05) << "joint " << j;
+    // At its own depth.
+    const double z0 = (target.camera.up_from_camera.transpose() * target.body.at(4, j).cast<double>()).z();
+    const double z1 = (target.camera.up_from_camera.transpose() * snapped.at(4, j).cast<double>()).z();
+    EXPECT_NEAR(z1, z0, 1e-5);
+  }
+  for (int64_t t : {0, 3, 5, 9})
+    for (int j = 0; j < 17; ++j) EXPECT_EQ(snapped.at(t, j), target.body.at(t, j)) << "frame " << t;
+  TrackedVideo moved = target;
+  moved.body = snapped;
+  EXPECT_LT(start_image_residual_px(moved, 4), 0.5 * start_image_residual_px(target, 4));
+  target.joints[2].reset();
+  EXPECT_THROW(body_on_image_at(target, 2), Error);
+}
+
 }  // namespace
 }  // namespace reenact::pipeline
