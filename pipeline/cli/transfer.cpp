@@ -738,12 +738,12 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   fit_threads_to_load();
   Timings timings;
   std::optional<Source> source;
-  TrackedVideo target = track_both(o, g, sampling, source, timings);
+  const TrackedVideo target = track_both(o, g, sampling, source, timings);
   json start_info;
   const int64_t at = start_frame(o.at, target, start_info);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
-  start_info["image_residual_px"] = start_image_residual_px(target, at);
-  target.body = body_on_image_at(target, at);  // every stage starts from her posture as the picture shows it
+  start_info["image_residual_px"] = start_image_residual_px(target, at, false);
+  start_info["image_residual_corrected_px"] = start_image_residual_px(target, at, true);
 
   const auto t1 = Clock::now();
   std::vector<PoseSequence> results;

@@ -43,24 +43,32 @@ BodyKeypoints sides_swapped(const BodyKeypoints& k) {
 
 }  // namespace
 
-ImageAlignment start_alignment(const TrackedVideo& target, int64_t at) {
+namespace {
+
+// The lifted posture at `at` projected (through float, as the projected joints are kept), and its
+// tracked joints. Error(kInput) without a pose there.
+std::array<Eigen::Vector2d, 17> projected_start(const TrackedVideo& target, int64_t at) {
   if (at < 0 || at >= target.body.frames || !target.joints[at])
     throw Error(ErrorCode::kInput, "frame " + std::to_string(at) + " of the target '" + target.video + "' has no pose");
-  const BodyKeypoints& tracked = *target.joints[at];
   std::array<Eigen::Vector2d, 17> lifted;
-  for (int j = 0; j < 17; ++j)  // through float, as the projected joints are kept
+  for (int j = 0; j < 17; ++j)
     lifted[j] = target.camera.project(target.body.at(at, j).cast<double>()).cast<float>().cast<double>();
+  return lifted;
+}
+
+// The visibility-weighted 2D similarity taking `from` onto the tracked joints.
+ImageAlignment fit_alignment(const std::array<Eigen::Vector2d, 17>& from, const BodyKeypoints& tracked) {
   Eigen::Vector2d mp = Eigen::Vector2d::Zero(), mq = Eigen::Vector2d::Zero();
   double w = 0;
   for (int j = 0; j < 17; ++j) {
     const double v = std::max(tracked.visibility[j], 0.05f);
-    mp += v * lifted[j], mq += v * tracked.px[j].cast<double>(), w += v;
+    mp += v * from[j], mq += v * tracked.px[j].cast<double>(), w += v;
   }
   mp /= w, mq /= w;
   double num = 0, den = 0;
   for (int j = 0; j < 17; ++j) {
     const double v = std::max(tracked.visibility[j], 0.05f);
-    const Eigen::Vector2d p = lifted[j] - mp, q = tracked.px[j].cast<double>() - mq;
+    const Eigen::Vector2d p = from[j] - mp, q = tracked.px[j].cast<double>() - mq;
     num += v * p.dot(q), den += v * p.squaredNorm();
   }
   ImageAlignment a;
@@ -69,41 +77,62 @@ ImageAlignment start_alignment(const TrackedVideo& target, int64_t at) {
   return a;
 }
 
-PoseSequence body_on_image_at(const TrackedVideo& target, int64_t at) {
-  if (at < 0 || at >= target.body.frames || !target.joints[at])
-    throw Error(ErrorCode::kInput, "frame " + std::to_string(at) + " of the target '" + target.video + "' has no pose");
-  PoseSequence out = target.body;
-  const BodyKeypoints& tracked = *target.joints[at];
-  const pose::LiftedCamera& cam = target.camera;
-  for (int j = 0; j < 17; ++j) {
-    // In the camera's frame (as LiftedCamera::project reads it), the point at the same depth on the pixel's ray.
-    const Eigen::Vector3d p = cam.up_from_camera.transpose() * out.at(at, j).cast<double>();
-    if (std::abs(p.z()) < 1e-6 || cam.focal_px <= 0) continue;
-    const Eigen::Vector2d px = tracked.px[j].cast<double>();
-    const Eigen::Vector3d on_ray((px.x() - cam.principal_px.x()) * p.z() / cam.focal_px,
-                                 (px.y() - cam.principal_px.y()) * p.z() / cam.focal_px, p.z());
-    // Seen (visibility >= 0.7): onto its pixel; unseen (<= 0.3): where the lift put it; between, between.
-    const double w = std::clamp((tracked.visibility[j] - 0.3) / 0.4, 0.0, 1.0);
-    out.set(at, j, (cam.up_from_camera * (p + w * (on_ray - p))).cast<float>());
+// Points' bones scaled by `ratio`, rebuilt from the pelvis outwards (parents precede children).
+template <typename Point>
+void scale_bones(std::array<Point, 17>& px, const std::array<float, 17>& ratio, const Skeleton& sk) {
+  const std::array<Point, 17> in = px;
+  for (int j = 1; j < 17; ++j) {
+    const int p = sk.parent(j);
+    px[j] = px[p] + ratio[j] * (in[j] - in[p]);
   }
-  return out;
 }
 
-double start_image_residual_px(const TrackedVideo& target, int64_t at) {
-  const ImageAlignment a = start_alignment(target, at);  // Error(kInput) without a pose
+}  // namespace
+
+ImageAlignment start_alignment(const TrackedVideo& target, int64_t at) {
+  return fit_alignment(projected_start(target, at), *target.joints[at]);
+}
+
+std::array<float, 17> image_bone_ratios(const TrackedVideo& target, int64_t at) {
+  const std::array<Eigen::Vector2d, 17> q = projected_start(target, at);
+  const BodyKeypoints& tracked = *target.joints[at];
+  const double scale = fit_alignment(q, tracked).scale;  // the body's size is the similarity's to set
+  const Skeleton& sk = target.body.skeleton;
+  std::array<float, 17> ratio;
+  ratio.fill(1.0f);
+  for (int j = 1; j < 17; ++j) {
+    const int p = sk.parent(j);
+    const double projected = scale * (q[j] - q[p]).norm(), seen = (tracked.px[j] - tracked.px[p]).norm();
+    if (tracked.visibility[j] >= 0.5f && tracked.visibility[p] >= 0.5f && projected > 1)
+      ratio[j] = static_cast<float>(std::clamp(seen / projected, 0.7, 1.4));
+  }
+  return ratio;
+}
+
+ImageAlignment corrected_start_alignment(const TrackedVideo& target, int64_t at, const std::array<float, 17>& ratio) {
+  std::array<Eigen::Vector2d, 17> q = projected_start(target, at);
+  scale_bones(q, ratio, target.body.skeleton);
+  return fit_alignment(q, *target.joints[at]);
+}
+
+double start_image_residual_px(const TrackedVideo& target, int64_t at, bool corrected) {
+  std::array<Eigen::Vector2d, 17> q = projected_start(target, at);
+  const std::array<float, 17> ratio = corrected ? image_bone_ratios(target, at) : std::array<float, 17>{};
+  if (corrected) scale_bones(q, ratio, target.body.skeleton);
+  const ImageAlignment a = fit_alignment(q, *target.joints[at]);
   const BodyKeypoints& tracked = *target.joints[at];
   double sum = 0, w = 0;
   for (int j = 0; j < 17; ++j) {
-    const Eigen::Vector2d p = a.scale * target.camera.project(target.body.at(at, j).cast<double>()) + a.offset;
     const double v = std::max(tracked.visibility[j], 0.05f);
-    sum += v * (p - tracked.px[j].cast<double>()).norm(), w += v;
+    sum += v * (a.scale * q[j] + a.offset - tracked.px[j].cast<double>()).norm(), w += v;
   }
   return sum / w;
 }
 
 ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& target, int64_t at, double fps_out,
                              const Backdrop* backdrop) {
-  const ImageAlignment align = start_alignment(target, at);
+  const std::array<float, 17> ratio = image_bone_ratios(target, at);
+  const ImageAlignment align = corrected_start_alignment(target, at, ratio);
   ProjectedMotion out;
   out.poses = std::abs(motion.fps - fps_out) > 1e-6 ? resample(motion, fps_out) : motion;
   auto project = [&](const PoseSequence& seq, int64_t t) {
@@ -123,6 +152,7 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
   const int W = target.width, H = target.height;
   for (int64_t t = 0; t < out.poses.frames; ++t) {
     BodyKeypoints k = project(out.poses, t);
+    scale_bones(k.px, ratio, motion.skeleton);
     for (auto& p : k.px) p = (out.scale * p.cast<double>() + out.offset).cast<float>();
     if (backdrop) k = backdrop->place(t, k);
     bool outside = false;

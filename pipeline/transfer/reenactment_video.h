@@ -15,6 +15,7 @@
 //   for (int64_t t = 0; t < c.frames(); t += 8) for (auto& f : c.compose(t, 8)) writer.write(f.frame);
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -51,18 +52,22 @@ struct ImageAlignment {
 };
 ImageAlignment start_alignment(const TrackedVideo& target, int64_t at);
 
-// target.body with frame `at` moved onto the image: each joint slid, at its own depth, onto the
-// camera ray through its tracked pixel (a joint seen with visibility >= 0.7 wholly, one <= 0.3 not
-// at all: an unseen joint keeps its lifted place; between, in proportion).
-// The lifted body is BlazePose's metric world landmarks, whose projection is not the picture's: on
-// UBC-Fashion A (a model in heels filling a portrait frame) her projected ankles were 55 px above
-// her own and the head joint 20 px above it, so every rendered frame had shorter legs than the
-// woman the renderer was fitted on. The re-enactment starts from this posture and keeps its bone
-// lengths, so frame 0 is her as she stands in the picture. Error(kInput) if frame `at` has no pose.
-PoseSequence body_on_image_at(const TrackedVideo& target, int64_t at);
-// What that moves: the visibility-weighted mean distance (px) of the tracked joints at `at` from
-// the lifted posture projected and brought onto them by start_alignment.
-double start_image_residual_px(const TrackedVideo& target, int64_t at);
+// The picture's proportions. The lifted body is BlazePose's metric world landmarks, whose
+// projection is not the picture's: on UBC-Fashion A (a model in heels filling a portrait frame) her
+// projected ankles were 55 px above her own and the head joint 60 px above it, so every rendered
+// frame had shorter legs than the woman the renderer was fitted on, and frame 0 was not her. The
+// behavior and the placement keep the lifted body (the proportions the behavior model was trained
+// on: given the start posture slid onto the pixels instead, d_β over 9 pairs grew by 11 %);
+// the projected joints are corrected in 2D: per bone, the ratio of its tracked length at the
+// start posture to its projected one, the similarity's scale taken out (both joints seen, clamped
+// to 0.7-1.4; else 1), applied to that bone's 2D vector in every frame, from the pelvis outwards,
+// before the similarity (corrected_start_alignment). [17], the bone to each joint's parent.
+std::array<float, 17> image_bone_ratios(const TrackedVideo& target, int64_t at);
+// start_alignment fitted on the start posture projected with those ratios applied (project_into's).
+ImageAlignment corrected_start_alignment(const TrackedVideo& target, int64_t at, const std::array<float, 17>& ratio);
+// The visibility-weighted mean distance (px) of the tracked joints at `at` from the lifted posture
+// projected and aligned (start_alignment), with the bone ratios applied or not.
+double start_image_residual_px(const TrackedVideo& target, int64_t at, bool corrected);
 
 // `motion`: 3D poses in target.body's frame (frame 0 = the target's posture at `at`); with a
 // backdrop the joints are placed on its frames (a hand-held target's camera moves them).

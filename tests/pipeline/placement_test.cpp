@@ -287,36 +287,33 @@ TEST(Placement, ArmsRaisedBeyondATightFrameTurnNobody) {
 }
 
 // The lifted body's projection is not the picture's (BlazePose's world landmarks have their own
-// proportions): the start posture is slid onto the tracked pixels at its own depths, so frame 0
-// is the person as the picture shows her.
-TEST(Placement, TheStartPostureIsMovedOntoTheTrackedPixels) {
+// proportions): the projected bones take the lengths the tracked pixels show at the start posture,
+// so frame 0 is the person as the picture shows her and every frame keeps her proportions.
+TEST(Placement, TheProjectedBonesTakeTheTrackedProportions) {
   TrackedVideo target = scene_target(camera(480, 640, 700, 10), 0, -1.4f, -3.0f);
-  // The picture shows longer legs and a lower head joint than the lift (as on UBC-Fashion A).
+  // The picture shows longer shins and a higher head than the lift (as on UBC-Fashion A).
   auto& k = *target.joints[4];
   for (int j : {h36m::kRAnkle, h36m::kLAnkle}) k.px[j].y() += 30;
-  k.px[h36m::kHeadTop].y() += 15;
-  k.visibility[h36m::kRWrist] = 0.5f;
-  k.px[h36m::kRWrist].x() += 20;
-  EXPECT_GT(start_image_residual_px(target, 4), 3);
-  const PoseSequence snapped = body_on_image_at(target, 4);
-  for (int j = 0; j < 17; ++j) {
-    const Eigen::Vector2d q = target.camera.project(snapped.at(4, j).cast<double>());
-    const Eigen::Vector2d lifted = target.camera.project(target.body.at(4, j).cast<double>());
-    const Eigen::Vector2d seen = k.px[j].cast<double>();
-    const Eigen::Vector2d want = j == h36m::kRWrist ? Eigen::Vector2d(0.5 * (lifted + seen)) : seen;
-    EXPECT_NEAR((q - want).norm(), 0, 0.05) << "joint " << j;
-    // At its own depth.
-    const double z0 = (target.camera.up_from_camera.transpose() * target.body.at(4, j).cast<double>()).z();
-    const double z1 = (target.camera.up_from_camera.transpose() * snapped.at(4, j).cast<double>()).z();
-    EXPECT_NEAR(z1, z0, 1e-5);
+  k.px[h36m::kHeadTop].y() -= 15;
+  k.visibility[h36m::kRWrist] = 0.3f;  // unseen: its bone keeps the lift's length
+  k.px[h36m::kRWrist].x() += 40;
+  const std::array<float, 17> r = image_bone_ratios(target, 4);
+  EXPECT_GT(r[h36m::kRAnkle], 1.1f);
+  EXPECT_GT(r[h36m::kHeadTop], 1.1f);
+  EXPECT_EQ(r[h36m::kRWrist], 1.0f);
+  EXPECT_NEAR(r[h36m::kLShoulder], 1.0f, 0.1f);  // (relative to the similarity's scale, which the legs raise)
+  const double before = start_image_residual_px(target, 4, false), after = start_image_residual_px(target, 4, true);
+  EXPECT_GT(before, 3);
+  EXPECT_LT(after, 0.5 * before);
+  // Every projected frame: the shin as long as the picture's, relative to the thigh.
+  const PoseSequence still = walk(target, {0, 0}, 1);
+  const ProjectedMotion m = project_into(still, target, 4, 25);
+  for (const appearance::BodyKeypoints& q : m.joints) {
+    const double shin = (q.px[h36m::kRAnkle] - q.px[h36m::kRKnee]).norm(), thigh = (q.px[h36m::kRKnee] - q.px[h36m::kRHip]).norm();
+    EXPECT_NEAR(shin / thigh, (k.px[h36m::kRAnkle] - k.px[h36m::kRKnee]).norm() / (k.px[h36m::kRKnee] - k.px[h36m::kRHip]).norm(), 0.03);
   }
-  for (int64_t t : {0, 3, 5, 9})
-    for (int j = 0; j < 17; ++j) EXPECT_EQ(snapped.at(t, j), target.body.at(t, j)) << "frame " << t;
-  TrackedVideo moved = target;
-  moved.body = snapped;
-  EXPECT_LT(start_image_residual_px(moved, 4), 0.5 * start_image_residual_px(target, 4));
   target.joints[2].reset();
-  EXPECT_THROW(body_on_image_at(target, 2), Error);
+  EXPECT_THROW(image_bone_ratios(target, 2), Error);
 }
 
 }  // namespace
