@@ -117,8 +117,7 @@ ImageAlignment corrected_start_alignment(const TrackedVideo& target, int64_t at,
 
 double start_image_residual_px(const TrackedVideo& target, int64_t at, bool corrected) {
   std::array<Eigen::Vector2d, 17> q = projected_start(target, at);
-  const std::array<float, 17> ratio = corrected ? image_bone_ratios(target, at) : std::array<float, 17>{};
-  if (corrected) scale_bones(q, ratio, target.body.skeleton);
+  if (corrected) scale_bones(q, image_bone_ratios(target, at), target.body.skeleton);
   const ImageAlignment a = fit_alignment(q, *target.joints[at]);
   const BodyKeypoints& tracked = *target.joints[at];
   double sum = 0, w = 0;

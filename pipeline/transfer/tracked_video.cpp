@@ -281,7 +281,7 @@ TrackedVideo track_video(const std::string& video, const TrackingRequest& r, con
     // Named after the track they derive from: "<track key>.plate-<samples>-<version>.png" (v2: the
     // push-pull fill of the never-seen region; v4: its frequency-selective fill where edges run up
     // to it, its holes, the feet left out; v5: and what lies a foot below them; v6: a plain
-    // backdrop's shadow lifted; v7: the patch fill where edges run up to it).
+    // backdrop's shadow lifted; v7: the patch fill where edges run up to it, and a tenth of the body's height below the feet).
     const std::string key = pose::track_key(video, options) + ".plate-" + std::to_string(r.plate_samples) + "-v7";
     const fs::path dir = io::cache_dir("tracks");
     plate_path = dir / (key + ".png"), holes_path = dir / (key + ".holes.png"), camera_path = dir / (key + ".camera.npz");

@@ -66,7 +66,8 @@ using FrameProgress = std::function<void(int64_t done, int64_t total)>;
 
 // The person's pixels the clean plate leaves out on one frame: the segmentation mask (CV_8U, 255 =
 // person; empty = none) and the feet's region — the hull of both feet's ankle, heel and toe
-// landmarks and of the same a foot's length lower, grown by half a foot's length — which the mask
+// landmarks and of the same a foot's length lower (at least a tenth of the body's height: a foot
+// seen from the front is short), grown by half that — which the mask
 // often misses (white shoes on a pale floor) and where the contact shadow and a glossy floor's
 // reflection lie; a plate that keeps them shows a dark blob or a faint ghost of the feet on the
 // floor in every output frame.
