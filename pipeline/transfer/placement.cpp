@@ -32,24 +32,20 @@ Eigen::Vector2d turn(const Eigen::Vector2d& v, double a) {
 // inside the floor box.
 struct Scene {
   const TrackedVideo& target;
+  std::array<float, 17> ratio;  // the picture's proportions (image_bone_ratios), as the output is drawn
   ImageAlignment align;
   double x0 = 0, x1 = 0, y0 = 0, y1 = 0;  // allowed pixel bounds
   double min_depth = 0;
   bool footprint = false;
   Eigen::Vector2d box_lo{0, 0}, box_hi{0, 0};
 
-  Eigen::Vector2d pixel(const Eigen::Vector3f& p) const {
-    return align.scale * target.camera.project(p.cast<double>()) + align.offset;
-  }
   double depth(const Eigen::Vector3f& p) const {
     return (target.camera.up_from_camera.transpose() * p.cast<double>()).z();
   }
   bool sees(const std::array<Eigen::Vector3f, 17>& joints) const {
     if (depth(joints[h36m::kPelvis]) < min_depth) return false;
-    for (const Eigen::Vector3f& j : joints) {
-      const Eigen::Vector2d q = pixel(j);
+    for (const Eigen::Vector2d& q : image_joints(target, joints, ratio, align))
       if (!(q.x() >= x0 && q.x() <= x1 && q.y() >= y0 && q.y() <= y1)) return false;
-    }
     if (footprint) {
       const Eigen::Vector2d g = ground(joints[h36m::kPelvis]);
       if ((g.array() < box_lo.array()).any() || (g.array() > box_hi.array()).any()) return false;
@@ -317,11 +313,11 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
     out.floor_shift_m = dy;
   }
   // The picture the target's camera sees, the start posture's own extent included.
-  Scene scene{target, start_alignment(target, at)};
+  const std::array<float, 17> ratio = image_bone_ratios(target, at);
+  Scene scene{target, ratio, corrected_start_alignment(target, at, ratio)};
   const int W = target.width, H = target.height;
   double lx = 1e9, hx = -1e9, ly = 1e9, hy = -1e9;
-  for (const Eigen::Vector3f& j : frame_joints(snapped, 0)) {
-    const Eigen::Vector2d q = scene.pixel(j);
+  for (const Eigen::Vector2d& q : image_joints(target, frame_joints(snapped, 0), ratio, scene.align)) {
     lx = std::min(lx, q.x()), hx = std::max(hx, q.x()), ly = std::min(ly, q.y()), hy = std::max(hy, q.y());
   }
   scene.x0 = std::min(o.margin * W, lx), scene.x1 = std::max(W - o.margin * W, hx);

@@ -78,9 +78,8 @@ ImageAlignment fit_alignment(const std::array<Eigen::Vector2d, 17>& from, const 
 }
 
 // Points' bones scaled by `ratio`, rebuilt from the pelvis outwards (parents precede children).
-template <typename Point>
-void scale_bones(std::array<Point, 17>& px, const std::array<float, 17>& ratio, const Skeleton& sk) {
-  const std::array<Point, 17> in = px;
+void scale_bones(std::array<Eigen::Vector2d, 17>& px, const std::array<float, 17>& ratio, const Skeleton& sk) {
+  const std::array<Eigen::Vector2d, 17> in = px;
   for (int j = 1; j < 17; ++j) {
     const int p = sk.parent(j);
     px[j] = px[p] + ratio[j] * (in[j] - in[p]);
@@ -115,6 +114,15 @@ ImageAlignment corrected_start_alignment(const TrackedVideo& target, int64_t at,
   return fit_alignment(q, *target.joints[at]);
 }
 
+std::array<Eigen::Vector2d, 17> image_joints(const TrackedVideo& target, const std::array<Eigen::Vector3f, 17>& joints,
+                                             const std::array<float, 17>& ratio, const ImageAlignment& align) {
+  std::array<Eigen::Vector2d, 17> q;
+  for (int j = 0; j < 17; ++j) q[j] = target.camera.project(joints[j].cast<double>()).cast<float>().cast<double>();
+  scale_bones(q, ratio, target.body.skeleton);
+  for (Eigen::Vector2d& p : q) p = align.scale * p + align.offset;
+  return q;
+}
+
 double start_image_residual_px(const TrackedVideo& target, int64_t at, bool corrected) {
   std::array<Eigen::Vector2d, 17> q = projected_start(target, at);
   if (corrected) scale_bones(q, image_bone_ratios(target, at), target.body.skeleton);
@@ -134,15 +142,6 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
   const ImageAlignment align = corrected_start_alignment(target, at, ratio);
   ProjectedMotion out;
   out.poses = std::abs(motion.fps - fps_out) > 1e-6 ? resample(motion, fps_out) : motion;
-  auto project = [&](const PoseSequence& seq, int64_t t) {
-    BodyKeypoints k;
-    for (int j = 0; j < 17; ++j) {
-      const Eigen::Vector3f p = seq.at(t, j);
-      k.px[j] = target.camera.project(p.cast<double>()).cast<float>();
-      k.visibility[j] = 1;
-    }
-    return k;
-  };
   out.scale = align.scale;
   out.offset = align.offset;
   if (std::abs(out.scale - 1) > 0.15)
@@ -150,9 +149,11 @@ ProjectedMotion project_into(const PoseSequence& motion, const TrackedVideo& tar
                  "field of view far from the assumed one? see 'reenact pose --fov')", 100 * std::abs(out.scale - 1));
   const int W = target.width, H = target.height;
   for (int64_t t = 0; t < out.poses.frames; ++t) {
-    BodyKeypoints k = project(out.poses, t);
-    scale_bones(k.px, ratio, motion.skeleton);
-    for (auto& p : k.px) p = (out.scale * p.cast<double>() + out.offset).cast<float>();
+    std::array<Eigen::Vector3f, 17> joints;
+    for (int j = 0; j < 17; ++j) joints[j] = out.poses.at(t, j);
+    const std::array<Eigen::Vector2d, 17> q = image_joints(target, joints, ratio, align);
+    BodyKeypoints k;
+    for (int j = 0; j < 17; ++j) k.px[j] = q[j].cast<float>(), k.visibility[j] = 1;
     if (backdrop) k = backdrop->place(t, k);
     bool outside = false;
     for (const auto& p : k.px) outside |= p.x() < 0 || p.y() < 0 || p.x() >= W || p.y() >= H;

@@ -65,6 +65,10 @@ ImageAlignment start_alignment(const TrackedVideo& target, int64_t at);
 std::array<float, 17> image_bone_ratios(const TrackedVideo& target, int64_t at);
 // start_alignment fitted on the start posture projected with those ratios applied (project_into's).
 ImageAlignment corrected_start_alignment(const TrackedVideo& target, int64_t at, const std::array<float, 17>& ratio);
+// Where the target's picture shows a body's 17 joints (target.body's frame), as project_into draws
+// them: projected, the bones scaled by `ratio`, then `align` (corrected_start_alignment).
+std::array<Eigen::Vector2d, 17> image_joints(const TrackedVideo& target, const std::array<Eigen::Vector3f, 17>& joints,
+                                             const std::array<float, 17>& ratio, const ImageAlignment& align);
 // The visibility-weighted mean distance (px) of the tracked joints at `at` from the lifted posture
 // projected and aligned (start_alignment), with the bone ratios applied or not.
 double start_image_residual_px(const TrackedVideo& target, int64_t at, bool corrected);
