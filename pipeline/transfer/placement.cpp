@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <limits>
 #include <cstdio>
 
 #include <Eigen/Geometry>
@@ -42,16 +43,21 @@ struct Scene {
   double depth(const Eigen::Vector3f& p) const {
     return (target.camera.up_from_camera.transpose() * p.cast<double>()).z();
   }
-  bool sees(const std::array<Eigen::Vector3f, 17>& joints) const {
-    if (depth(joints[h36m::kPelvis]) < min_depth) return false;
-    for (const Eigen::Vector2d& q : image_joints(target, joints, ratio, align))
-      if (!(q.x() >= x0 && q.x() <= x1 && q.y() >= y0 && q.y() <= y1)) return false;
+  // How far (px) the body's farthest joint lies outside the picture's bounds: 0 = inside; infinite
+  // where it comes nearer than the limit or (footprint) its pelvis leaves the floor box.
+  double overflow(const std::array<Eigen::Vector3f, 17>& joints) const {
+    constexpr double kNever = std::numeric_limits<double>::infinity();
+    if (depth(joints[h36m::kPelvis]) < min_depth) return kNever;
     if (footprint) {
       const Eigen::Vector2d g = ground(joints[h36m::kPelvis]);
-      if ((g.array() < box_lo.array()).any() || (g.array() > box_hi.array()).any()) return false;
+      if ((g.array() < box_lo.array()).any() || (g.array() > box_hi.array()).any()) return kNever;
     }
-    return true;
+    double out = 0;
+    for (const Eigen::Vector2d& q : image_joints(target, joints, ratio, align))
+      out = std::max({out, x0 - q.x(), q.x() - x1, y0 - q.y(), q.y() - y1});
+    return out;
   }
+  bool sees(const std::array<Eigen::Vector3f, 17>& joints) const { return overflow(joints) == 0; }
 };
 
 std::array<Eigen::Vector3f, 17> frame_joints(const PoseSequence& s, int64_t t) {
@@ -320,8 +326,14 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   for (const Eigen::Vector2d& q : image_joints(target, frame_joints(snapped, 0), ratio, scene.align)) {
     lx = std::min(lx, q.x()), hx = std::max(hx, q.x()), ly = std::min(ly, q.y()), hy = std::max(hy, q.y());
   }
-  scene.x0 = std::min(o.margin * W, lx), scene.x1 = std::max(W - o.margin * W, hx);
-  scene.y0 = std::min(o.margin * H, ly), scene.y1 = std::max(H - o.margin * H, hy);
+  // Where the start posture itself is beyond the margin (a tight frame), its extent is the bound,
+  // with a little slack towards the frame's edge: at the bound exactly, the posture turned to face
+  // the plan moves a foot by a px and no plan would be allowed.
+  const double slack = 0.02 * std::min(W, H);
+  scene.x0 = std::min(o.margin * W, std::max(std::min(lx, 0.0), lx - slack));
+  scene.x1 = std::max(W - o.margin * W, std::min(std::max(hx, double(W)), hx + slack));
+  scene.y0 = std::min(o.margin * H, std::max(std::min(ly, 0.0), ly - slack));
+  scene.y1 = std::max(H - o.margin * H, std::min(std::max(hy, double(H)), hy + slack));
   double nearest = 1e9;
   Eigen::Vector2d lo(1e9, 1e9), hi(-1e9, -1e9);
   for (int64_t t = 0; t < target.body.frames; ++t) {
@@ -366,11 +378,13 @@ Placement place_motion(const PoseSequence& result, const TrackedVideo& target, i
   Eigen::Vector2d pos = start;
   double heading = 0, scale = 1;
   out.placed_path.push_back(pos);
-  // Frame t at p is seen, or its posture does not fit even where the target stood (arms raised
-  // wide in a tight frame): the path is not to blame, and no turn or shortened stride would be
-  // the answer — a lateral raise onto a woman filling a portrait frame was turned 120° away.
+  // Frame t at p leaves the picture no farther than its posture does where the target stood: a
+  // posture that does not fit even there (arms raised wide in a tight frame) is not the path's
+  // fault, and no turn or shortened stride would be the answer — a lateral raise onto a woman
+  // filling a portrait frame was turned 120° away.
   auto fits = [&](int64_t t, const Eigen::Vector2d& p, double h) {
-    return scene.sees(placed(snapped, t, p, h)) || !scene.sees(placed(snapped, t, start, h));
+    const double here = scene.overflow(placed(snapped, t, p, h));
+    return here == 0 || here <= scene.overflow(placed(snapped, t, start, h)) + 1;
   };
   // Frames the path stays seen for, from frame t on, with this heading and stride scale.
   auto seen_for = [&](int64_t t, const Eigen::Vector2d& from, double h, double s) {

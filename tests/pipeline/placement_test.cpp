@@ -272,7 +272,7 @@ TEST(Placement, UnknownRootModeNamesTheChoices) {
 // tight frame) is not the path's fault: no turn, no shortened stride.
 TEST(Placement, ArmsRaisedBeyondATightFrameTurnNobody) {
   const TrackedVideo target = scene_target(camera(360, 640, 560, 0), 0, -1.5f, -3.5f);
-  PoseSequence raise = walk(target, {0.05f, 0}, 3);  // all but in place
+  PoseSequence raise = walk(target, {0, 0}, 3);  // in place, as a dumbbell raise
   for (int64_t t = 10; t < raise.frames; ++t)
     for (int j : {h36m::kLWrist, h36m::kRWrist}) {
       Eigen::Vector3f w = raise.at(t, j);
