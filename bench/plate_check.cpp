@@ -32,13 +32,6 @@ using namespace reenact;
 
 namespace {
 
-double error_in(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region) {
-  cv::Mat d;
-  cv::absdiff(a, b, d);
-  const cv::Scalar m = cv::mean(d, region);
-  return (m[0] + m[1] + m[2]) / 3;
-}
-
 struct TruthRow {
   std::string video;
   double shift, push_pull, fsr, patch, patch_s;
@@ -60,9 +53,9 @@ bool known_truth(const pipeline::CleanPlate& plate, double shift, TruthRow& row,
   const cv::Mat patch = pipeline::patch_fill(smooth, region, {}, {});
   row.patch_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   row.shift = shift;
-  row.push_pull = error_in(smooth, plate.bgr, region);
-  row.fsr = error_in(fsr, plate.bgr, region);
-  row.patch = error_in(patch, plate.bgr, region);
+  row.push_pull = pipeline::region_error(smooth, plate.bgr, region);
+  row.fsr = pipeline::region_error(fsr, plate.bgr, region);
+  row.patch = pipeline::region_error(patch, plate.bgr, region);
   char tag[32];
   std::snprintf(tag, sizeof tag, ".truth%+.2f.", shift);
   const cv::Rect box = cv::boundingRect(region);

@@ -288,6 +288,13 @@ double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px, c
   return (std::abs(a[0] - b[0]) + std::abs(a[1] - b[1]) + std::abs(a[2] - b[2])) / 3;
 }
 
+double region_error(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region) {
+  cv::Mat d;
+  cv::absdiff(a, b, d);
+  const cv::Scalar m = cv::mean(d, region);
+  return (m[0] + m[1] + m[2]) / 3;
+}
+
 double region_texture_ratio(const cv::Mat& bgr, const cv::Mat& region, int ring_px) {
   if (cv::countNonZero(region) == 0) return 0;
   const cv::Mat ring = ring_around(region, ring_px);

@@ -92,6 +92,8 @@ cv::Mat push_pull_fill(const cv::Mat& bgr, const cv::Mat& weight);
 // |mean inside `region` − mean of a ring of ring_px around it|, mean over channels; 0 if empty.
 // `allowed` (CV_8U, optional): the ring only where it is non-zero (e.g. not on a pasted body).
 double region_contrast(const cv::Mat& bgr, const cv::Mat& region, int ring_px = 10, const cv::Mat& allowed = {});
+// Mean over B, G, R of |a − b| inside `region` (grey levels): a fill against a known background.
+double region_error(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region);
 // Variance of the grey Laplacian inside `region` ÷ in a ring of ring_px around it; 0 if empty.
 double region_texture_ratio(const cv::Mat& bgr, const cv::Mat& region, int ring_px = 30);
 

@@ -18,14 +18,6 @@
 namespace reenact::pipeline {
 namespace {
 
-// Mean over B, G, R of |a − b| inside `region`.
-double error_in(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region) {
-  cv::Mat d;
-  cv::absdiff(a, b, d);
-  const cv::Scalar m = cv::mean(d, region);
-  return (m[0] + m[1] + m[2]) / 3;
-}
-
 TEST(CleanPlate, RemovesAMovingPersonAndInpaintsWhatIsNeverSeen) {
   io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
   io::Frame f;
@@ -61,7 +53,7 @@ TEST(CleanPlate, RemovesAMovingPersonAndInpaintsWhatIsNeverSeen) {
   // inpainting's (OpenCV's Telea) and stands out from its ring about as much as the floor does.
   cv::Mat telea;
   cv::inpaint(plate.bgr, plate.holes, telea, 5, cv::INPAINT_TELEA);
-  EXPECT_LT(error_in(plate.bgr, background, plate.holes), error_in(telea, background, plate.holes));
+  EXPECT_LT(region_error(plate.bgr, background, plate.holes), region_error(telea, background, plate.holes));
   EXPECT_LT(plate.hole_contrast, region_contrast(background, plate.holes) + 2.0);
   EXPECT_NEAR(plate.hole_contrast, region_contrast(plate.bgr, plate.holes), 1e-9);
   // Bad input: masks that do not match.
@@ -110,15 +102,15 @@ TEST(CleanPlate, APersonWhoNeverMovesLeavesNoSilhouette) {
   smooth.fill = PlateFill::kPushPull;
   fsr.fill = PlateFill::kFrequencySelective;
   const CleanPlate pushed = build_clean_plate(frames, masks, smooth), fourier = build_clean_plate(frames, masks, fsr);
-  const double error = error_in(plate.bgr, background, plate.holes);
+  const double error = region_error(plate.bgr, background, plate.holes);
   std::printf("[ plate ] error against the real background in the region: %.2f grey levels (push-pull %.2f, FSR %.2f, "
               "Telea %.2f); detail %.2f of the ring's (push-pull %.2f)\n", error,
-              error_in(pushed.bgr, background, plate.holes), error_in(fourier.bgr, background, plate.holes),
-              error_in(telea, background, plate.holes), plate.hole_texture_ratio, pushed.hole_texture_ratio);
-  EXPECT_LT(error, 0.5 * error_in(pushed.bgr, background, plate.holes));
+              region_error(pushed.bgr, background, plate.holes), region_error(fourier.bgr, background, plate.holes),
+              region_error(telea, background, plate.holes), plate.hole_texture_ratio, pushed.hole_texture_ratio);
+  EXPECT_LT(error, 0.5 * region_error(pushed.bgr, background, plate.holes));
   // The patch fill (the default) nearer than the frequency-selective one and Telea's (3.3 vs 5.2 and 4.6).
-  EXPECT_LT(error, 0.8 * error_in(fourier.bgr, background, plate.holes));
-  EXPECT_LT(error, error_in(telea, background, plate.holes));
+  EXPECT_LT(error, 0.8 * region_error(fourier.bgr, background, plate.holes));
+  EXPECT_LT(error, region_error(telea, background, plate.holes));
   EXPECT_LT(std::abs(plate.hole_contrast - truth), 3.0);
   EXPECT_GT(plate.hole_texture_ratio, 2 * pushed.hole_texture_ratio);
   // Nothing of the red figure is left anywhere.

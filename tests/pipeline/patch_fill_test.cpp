@@ -19,13 +19,6 @@
 namespace reenact::pipeline {
 namespace {
 
-double error_in(const cv::Mat& a, const cv::Mat& b, const cv::Mat& region) {
-  cv::Mat d;
-  cv::absdiff(a, b, d);
-  const cv::Scalar m = cv::mean(d, region);
-  return (m[0] + m[1] + m[2]) / 3;
-}
-
 cv::Mat room() {
   io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
   io::Frame f;
@@ -47,8 +40,8 @@ TEST(PatchFill, RebuildsAStandingFiguresRegionFromTheRoomAroundIt) {
   cv::Mat fsr;
   cv::xphoto::inpaint(smooth, region == 0, fsr, cv::xphoto::INPAINT_FSR_FAST);
   const cv::Mat filled = patch_fill(smooth, region, {}, {});
-  const double e = error_in(filled, truth, region), e_smooth = error_in(smooth, truth, region),
-               e_fsr = error_in(fsr, truth, region);
+  const double e = region_error(filled, truth, region), e_smooth = region_error(smooth, truth, region),
+               e_fsr = region_error(fsr, truth, region);
   std::printf("[ patch ] error against the room inside the region: %.2f grey levels (push-pull %.2f, FSR %.2f)\n", e,
               e_smooth, e_fsr);
   EXPECT_LT(e, 0.8 * e_smooth);
