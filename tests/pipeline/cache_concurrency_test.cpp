@@ -159,8 +159,9 @@ TEST(CacheConcurrency, AFitKilledMidwayIsResumedAndAPlantedPartIsNeverRead) {
 }
 
 // Rows a1, a2 onto one person and b1 onto another, two jobs at once: a2 would fit what a1 fits, so
-// b1 starts beside a1, and a2 only after a1 is done — it finds a1's model in the cache ("cached";
-// started beside a1 it would have "waited").
+// b1 starts beside a1, and a2 only when a slot frees. If a1 frees it, a2 finds a1's model in the
+// cache ("cached"); if b1 finishes first, a2 is the only job left and starts beside a1's fit by
+// design, waiting on its lock ("waited"). Started before b1 it would have "waited" with b1 last.
 TEST(CacheConcurrency, BatchStartsAnotherPersonsJobBeforeASecondFitOfTheSame) {
   Transfers t;
   ASSERT_FALSE(::testing::Test::HasFailure());
@@ -174,15 +175,22 @@ TEST(CacheConcurrency, BatchStartsAnotherPersonsJobBeforeASecondFitOfTheSame) {
                                    " -q --threads 2 batch " + shell_quote(csv) + " -o " + shell_quote(out) + " --jobs 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   std::map<std::string, std::string> how;
+  std::map<std::string, int> finished;  // the order in which the jobs finished
   std::ifstream status(out + "/status.jsonl");
   for (std::string line; std::getline(status, line);) {
     const json s = json::parse(line);
     EXPECT_EQ(s["state"], "done") << line;
-    how[s["job"].get<std::string>()] = s.value("appearance_fit", "");
+    const std::string id = s["job"].get<std::string>();
+    how[id] = s.value("appearance_fit", "");
+    finished[id] = static_cast<int>(finished.size());
   }
+  ASSERT_EQ(finished.size(), 3u);
   EXPECT_EQ(how["a1"], "fitted");
   EXPECT_EQ(how["b1"], "fitted");
-  EXPECT_EQ(how["a2"], "cached");
+  if (finished["b1"] < finished["a1"])
+    EXPECT_TRUE(how["a2"] == "cached" || how["a2"] == "waited") << how["a2"];  // b1's slot went to a2
+  else
+    EXPECT_EQ(how["a2"], "cached") << "a2 may start only once a1 has fitted";
 }
 
 TEST(CacheConcurrency, BatchWithTwoJobsAtOnceFitsOneTargetOnce) {
