@@ -17,7 +17,13 @@ seconds_per_step: 1.0    # MINUTES budgets: steps = minutes · 60 / this (a froz
 
 auto:                    # --fit-appearance auto (the default)
   ceiling_minutes: 2     # the fit ends by then in any case, dataset included (its anneal starts at
-                         # 1 − anneal_fraction of it); fit_fast.yaml: 1.4, a 10 s 720p first transfer in ~2 min
+                         # 1 − anneal_fraction of it); fit_fast.yaml: 1.4
+  transfer_minutes: 2    # `transfer` / `sample`: the fit ends early enough that the whole command —
+                         # tracking, fit and the output's render — ends by then (a new person's first
+                         # result in 2 min; 0 = the ceiling alone). --check-pose's re-tracking is extra.
+  render_seconds_per_frame: 0.035  # the render's estimate kept after the fit, per output frame (128²
+                         # network, native composite and encode of a 720p frame on 2 cores: 9.9 s for 301)
+  floor_minutes: 0.5     # the fit gets at least this, however long the tracking took (a long target)
   check_every: 15        # steps between held-out L1 checks (the progress bar shows the last) ...
   check_frames: 16       # ... on this many held-out crops (about 0.5 s on 2 cores)
   patience: 3            # checks in a row without a new best start the anneal

@@ -174,10 +174,13 @@ int64_t start_frame(const std::string& at, const TrackedVideo& target, json& why
 constexpr int kDetailReferences = 24;
 
 // The renderer of the target person: `given` (--appearance-model, loaded before the minutes of
-// work), else the shipped model fitted to the target along its track.
+// work), else the shipped model fitted to the target along its track. `auto` fits end early enough
+// for the command, begun at `started`, to end within the fit config's transfer_minutes once the
+// `frames` to render are rendered.
 std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o, const GlobalOptions& g,
                                                      std::shared_ptr<appearance::AppearanceModel> given,
-                                                     const TrackedVideo& target, int64_t at, Timings& timings, json& info,
+                                                     const TrackedVideo& target, int64_t at, Clock::time_point started,
+                                                     int64_t frames, Timings& timings, json& info,
                                                      std::shared_ptr<const std::vector<appearance::NativeReference>>& references) {
   const auto t0 = Clock::now();
   std::shared_ptr<appearance::AppearanceModel> model = std::move(given);
@@ -193,6 +196,10 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
     r.until_plateau = budget.until_plateau;
     r.config = o.fit_config;
     r.use_cache = !o.no_cache;
+    const FitOptions fit = load_fit_options(o.fit_config.empty() ? default_fit_config_path() : o.fit_config);
+    if (r.until_plateau && fit.transfer_minutes > 0)
+      r.end_by = started + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(
+                               fit.transfer_minutes * 60 - static_cast<double>(frames) * fit.render_seconds_per_frame));
     std::unique_ptr<ProgressBar> bar;
     FitCallbacks cb;
     cb.dataset = [&](int64_t done, int64_t total) {
@@ -224,6 +231,8 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
             {"base_model", r.base_model}, {"from_cache", f.from_cache}, {"fit", f.how}, {"steps", f.steps},
             {"fit_appearance", o.fit}, {"fit_minutes", r.minutes}, {"fit_s", std::round(f.seconds * 10) / 10},
             {"stopped_early", f.stopped_early}};
+    if (f.how == "fitted")  // what bounded it: the config's ceiling, the whole transfer's goal, or the floor
+      info["budget_s"] = std::round(f.budget_minutes * 600) / 10, info["budget_by"] = f.budget_by;
     if (f.anneal_from >= 0) info["anneal_from_step"] = f.anneal_from;
     if (f.how == "waited") info["waited_s"] = f.waited_seconds, info["fitted_by"] = f.waited_for;
     if (f.held_out_l1 >= 0) info["held_out_l1"] = f.held_out_l1;
@@ -769,7 +778,10 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
 
   json appearance_info;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;
-  auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, timings, appearance_info, references);
+  int64_t frames_out = 0;
+  for (const ProjectedMotion& m : motions) frames_out += m.poses.frames;
+  auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, t0, frames_out, timings,
+                                 appearance_info, references);
   RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references};
   if (o.check_pose && o.side_by_side)  // the check scores the result panel alone
     job.check_video =

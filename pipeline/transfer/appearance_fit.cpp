@@ -39,6 +39,12 @@ void FitOptions::validate(const std::string& where) const {
   require(lr > 0 && lr < 1, "lr", "must be in (0, 1)");
   require(seconds_per_step > 0, "seconds_per_step", "must be > 0");
   require(auto_minutes >= 0.1 && auto_minutes <= 600, "auto.ceiling_minutes", "must be in [0.1, 600]");
+  require(transfer_minutes == 0 || (transfer_minutes >= 0.1 && transfer_minutes <= 600), "auto.transfer_minutes",
+          "must be 0 (off) or in [0.1, 600]");
+  require(render_seconds_per_frame >= 0 && render_seconds_per_frame <= 60, "auto.render_seconds_per_frame",
+          "must be in [0, 60]");
+  require(floor_minutes >= 0.1 && floor_minutes <= auto_minutes, "auto.floor_minutes",
+          "must be in [0.1, ceiling_minutes]");
   require(check_every >= 1, "auto.check_every", "must be >= 1");
   require(check_frames >= 1, "auto.check_frames", "must be >= 1");
   require(patience >= 1, "auto.patience", "must be >= 1");
@@ -58,6 +64,9 @@ FitOptions load_fit_options(const std::string& path) {
   if (const YAML::Node a = in.child("auto")) {
     io::ConfigReader c(a, path + ":auto");
     c.read("ceiling_minutes", o.auto_minutes);
+    c.read("transfer_minutes", o.transfer_minutes);
+    c.read("render_seconds_per_frame", o.render_seconds_per_frame);
+    c.read("floor_minutes", o.floor_minutes);
     c.read("check_every", o.check_every);
     c.read("check_frames", o.check_frames);
     c.read("patience", o.patience);
@@ -154,6 +163,18 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
       spdlog::info("removed {} part file(s) a killed fit left in the cache", stale);
   }
   const appearance::PersonDataset data = fit_dataset(track, model.resolution(), cb.dataset);
+  // The budget, counted like the ceiling from the fit's start (dataset included): the ceiling, or
+  // less where the caller must be done earlier, never under the floor.
+  double budget = minutes;
+  out.budget_by = "ceiling";
+  if (r.until_plateau && r.end_by) {
+    const double left = std::chrono::duration<double>(*r.end_by - t0).count() / 60;
+    if (left < budget) {
+      budget = std::max(std::min(fit.floor_minutes, minutes), left);
+      out.budget_by = left < fit.floor_minutes ? "floor" : "transfer";
+    }
+  }
+  out.budget_minutes = budget;
 
   appearance::TrainingOptions& t = model.options.training;
   // auto: a ceiling of steps the time ceiling ends first (as fast a step as this machine takes).
@@ -168,16 +189,16 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   model.gamma_kl = model.options.objective.gamma_kl_init;
   model.trained_on = {fs::path(video).filename().string()};
   model.options.validate();
-  spdlog::info("fitting the appearance model to '{}': {} crops, {} {:.1f} min from '{}'", video,
+  spdlog::info("fitting the appearance model to '{}': {} crops, {} {:.1f} min{} from '{}'", video,
                data.indices(false).size(), r.until_plateau ? "until the held-out L1 stops improving, at most" : "for",
-               minutes, r.base_model);
+               budget, out.budget_by == "ceiling" ? "" : " (the transfer's time goal)", r.base_model);
   appearance::TrainerSettings s;
   // The budget is the fit's, dataset included (at least a tenth of it is left to train).
   const double spent_min = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / 60;
   // ... and what comes after the last step (the 48-crop held-out check and the save, ~3 s on 2
   // cores: a 2-minute fit ended 2.7 s over its ceiling without this).
   constexpr double kFinish_s = 3.0;
-  s.minutes = std::max(minutes * 0.1, minutes - spent_min - kFinish_s / 60);
+  s.minutes = std::max(budget * 0.1, budget - spent_min - kFinish_s / 60);
   s.models_dir = r.models_dir.empty() ? pose::default_models_dir() : r.models_dir;
   if (r.use_cache) {
     s.checkpoint = out.path + ".ckpt";

@@ -17,7 +17,9 @@
 //   FittedAppearance f = fit_appearance({&target.pose, default_appearance_model_path(), "", 10}, cb);
 #pragma once
 
+#include <chrono>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,6 +39,10 @@ struct AppearanceFitRequest {
   bool until_plateau = false;
   std::string config;              // the fit's options ("" = default_fit_config_path())
   bool use_cache = true;
+  // until_plateau: end by then if the ceiling would end later (the transfer's goal for the whole
+  // command, FitOptions::transfer_minutes), but train for at least FitOptions::floor_minutes. Not
+  // in the cache key: a fit is the same fit however long it was given.
+  std::optional<std::chrono::steady_clock::time_point> end_by;
 };
 
 struct FittedAppearance {
@@ -51,6 +57,8 @@ struct FittedAppearance {
   bool stopped_early = false;      // until_plateau: the anneal began on a plateau (not at the ceiling)
   int64_t anneal_from = -1;        // until_plateau: the step it began at
   double seconds = 0;
+  double budget_minutes = 0;       // what it was given, dataset included (fitted here only)
+  std::string budget_by;           // "ceiling", "transfer" (end_by came first) or "floor" (end_by left less)
 };
 
 struct FitCallbacks {
@@ -70,6 +78,9 @@ struct FitOptions {
   double augment_color = 0;
   double seconds_per_step = 1.0;   // a fixed budget's step count = minutes · 60 / this
   double auto_minutes = 2;         // --fit-appearance auto: the ceiling
+  double transfer_minutes = 0;     // auto in `transfer`/`sample`: the whole command's goal (0 = the ceiling only) ...
+  double render_seconds_per_frame = 0.035;  // ... minus the render's estimate per output frame ...
+  double floor_minutes = 0.5;      // ... but the fit gets at least this
   int check_every = 15;            // auto: steps between held-out checks ...
   int check_frames = 16;           // ... on this many held-out crops
   int patience = 3;                // auto: checks without a new best before the anneal

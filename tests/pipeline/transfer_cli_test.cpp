@@ -381,6 +381,35 @@ TEST(TransferCli, FittedAppearanceModelIsCachedByTheTargetsContent) {
   EXPECT_FALSE(fs::exists(c.dir.file("x.mp4")));
 }
 
+// auto inside `transfer`: the fit ends early enough for the whole command to meet the config's
+// transfer_minutes once the output is rendered. Here the render's estimate alone (60 s a frame) is
+// over the goal, so the fit gets its floor (6 s) instead of the 2-minute ceiling it would run to
+// (no plateau can come: every check counts as a gain), and says why.
+TEST(TransferCli, AnAutoFitLeavesTheRendersTimeWithinTheTransfersGoal) {
+  Clips c;
+  const std::string tiny = c.tiny_model();
+  ASSERT_FALSE(::testing::Test::HasFailure());
+  const std::string config = c.dir.file("fit.yaml");
+  std::ofstream(config) << "frozen: [shape]\nlr: 1.0e-3\nauto:\n  ceiling_minutes: 2\n  transfer_minutes: 0.5\n"
+                           "  render_seconds_per_frame: 60\n  floor_minutes: 0.1\n  check_every: 5\n"
+                           "  check_frames: 2\n  patience: 100\n  min_gain: 0\n";
+  const json j = parse(c.run("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) +
+                             " --fit-appearance auto --fit-config " + shell_quote(config) + " --base-appearance-model " +
+                             shell_quote(tiny) + " --json -o " + shell_quote(c.dir.file("auto.mp4"))));
+  ASSERT_FALSE(j.empty());
+  EXPECT_EQ(j["appearance"]["fit"], "fitted");
+  EXPECT_EQ(j["appearance"]["budget_by"], "floor") << j["appearance"].dump();
+  EXPECT_DOUBLE_EQ(j["appearance"]["budget_s"].get<double>(), 6);
+  EXPECT_FALSE(j["appearance"]["stopped_early"].get<bool>());
+  EXPECT_LT(j["appearance"]["fit_s"].get<double>(), 40) << "the ceiling would have given it 120 s";
+  // A floor above the ceiling is refused, naming the field.
+  std::ofstream(config) << "auto:\n  ceiling_minutes: 1\n  floor_minutes: 2\n";
+  const auto r = c.run("transfer " + shell_quote(c.source) + " " + shell_quote(c.target) + " --fit-config " +
+                       shell_quote(config) + " -o " + shell_quote(c.dir.file("x.mp4")));
+  EXPECT_EQ(r.exit_code, 4) << r.err;
+  EXPECT_NE(r.err.find("floor_minutes"), std::string::npos) << r.err;
+}
+
 // The shipped fit configs load as documented, and --fit-appearance takes auto or minutes only.
 TEST(AppearanceFit, TheShippedFitConfigsLoadAndBudgetsParse) {
   const std::string dir = std::string(REENACT_SOURCE_DIR) + "/configs/appearance/";
@@ -388,6 +417,9 @@ TEST(AppearanceFit, TheShippedFitConfigsLoadAndBudgetsParse) {
   EXPECT_EQ(fit.frozen, (std::vector<std::string>{"shape", "appearance"}));
   EXPECT_FALSE(fit.augment_flip);
   EXPECT_DOUBLE_EQ(fit.auto_minutes, 2);
+  EXPECT_DOUBLE_EQ(fit.transfer_minutes, 2);  // a new person's first result in two minutes
+  EXPECT_GT(fit.render_seconds_per_frame, 0);
+  EXPECT_LE(fit.floor_minutes, fit.auto_minutes);
   EXPECT_EQ(fit.check_every, 15);
   const pipeline::FitOptions fast = pipeline::load_fit_options(dir + "fit_fast.yaml");
   EXPECT_EQ(fast.frozen, fit.frozen);  // the default's schedule with a shorter ceiling
