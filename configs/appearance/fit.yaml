@@ -21,8 +21,9 @@ auto:                    # --fit-appearance auto (the default)
   transfer_minutes: 2    # `transfer` / `sample`: the fit ends early enough that the whole command —
                          # tracking, fit and the output's render — ends by then (a new person's first
                          # result in 2 min; 0 = the ceiling alone). --check-pose's re-tracking is extra.
-  render_seconds_per_frame: 0.035  # the render's estimate kept after the fit, per output frame (128²
-                         # network, native composite and encode of a 720p frame on 2 cores: 9.9 s for 301)
+  render_seconds_per_frame: 0.04  # the render's estimate kept after the fit, per output frame (128²
+                         # network, native composite and encode of a 720p frame on 2 cores: 6.3–10.9 s
+                         # for 300, the VM's speed moving; the process's start-up is in it too)
   floor_minutes: 0.5     # the fit gets at least this, however long the tracking took (a long target)
   check_every: 15        # steps between held-out L1 checks (the progress bar shows the last) ...
   check_frames: 16       # ... on this many held-out crops (about 0.5 s on 2 cores)
