@@ -181,6 +181,7 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
                                                      std::shared_ptr<appearance::AppearanceModel> given,
                                                      const TrackedVideo& target, int64_t at, Clock::time_point started,
                                                      int64_t frames, Timings& timings, json& info,
+                                                     std::future<std::vector<appearance::NativeReference>>& pending_references,
                                                      std::shared_ptr<const std::vector<appearance::NativeReference>>& references) {
   const auto t0 = Clock::now();
   std::shared_ptr<appearance::AppearanceModel> model = std::move(given);
@@ -243,9 +244,7 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
   info["precision"] = appearance::render_precision_name(renderer->precision());
   const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
   renderer->set_appearance({ref.crop}, {ref.joints});
-  // Also with --detail 0: the rendered person's sharpness is judged against them.
-  references = std::make_shared<const std::vector<appearance::NativeReference>>(
-      native_references(target, at, kDetailReferences, appearance::DetailOptions{}.max_side_px));
+  references = std::make_shared<const std::vector<appearance::NativeReference>>(pending_references.get());
   info["detail_references"] = references->size();
   info["detail"] = o.detail;
   timings.add("appearance", t0);
@@ -751,6 +750,12 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   json start_info;
   const int64_t at = start_frame(o.at, target, start_info);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);
+  // The detail's frames decode (most of the target video, one thread) beside the behavior, the
+  // model's load or fit: on a warm run 0.5 s that the render no longer waits for. Also with
+  // --detail 0: the rendered person's sharpness is judged against them.
+  std::future<std::vector<appearance::NativeReference>> pending_references = std::async(std::launch::async, [&] {
+    return native_references(target, at, kDetailReferences, appearance::DetailOptions{}.max_side_px);
+  });
   start_info["image_residual_px"] = start_image_residual_px(target, at, false);
   start_info["image_residual_corrected_px"] = start_image_residual_px(target, at, true);
 
@@ -781,7 +786,7 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   int64_t frames_out = 0;
   for (const ProjectedMotion& m : motions) frames_out += m.poses.frames;
   auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, t0, frames_out, timings,
-                                 appearance_info, references);
+                                 appearance_info, pending_references, references);
   RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references};
   if (o.check_pose && o.side_by_side)  // the check scores the result panel alone
     job.check_video =
