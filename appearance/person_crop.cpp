@@ -36,6 +36,25 @@ CropBox crop_box_for(const BodyKeypoints& kp, const CropOptions& options) {
   return box;
 }
 
+CropBox enclose(const CropBox& box, const BodyKeypoints& kp, double margin_fraction) {
+  double x0 = std::numeric_limits<double>::max(), y0 = x0, x1 = -x0, y1 = -x0;
+  for (const Eigen::Vector2f& p : kp.px) {
+    x0 = std::min<double>(x0, p.x()), x1 = std::max<double>(x1, p.x());
+    y0 = std::min<double>(y0, p.y()), y1 = std::max<double>(y1, p.y());
+  }
+  const double m = margin_fraction * std::max(x1 - x0, y1 - y0);
+  const double left = x0 - m, right = x1 + m, top = y0 - m, bottom = y1 + m;  // what must be inside
+  const double h = box.side_px / 2;
+  if (left >= box.cx - h && right <= box.cx + h && top >= box.cy - h && bottom <= box.cy + h) return box;
+  CropBox out;
+  out.side_px = std::max({box.side_px, right - left, bottom - top});
+  const double half = out.side_px / 2;
+  // Each centre as near the old one as covering its span allows.
+  out.cx = std::clamp(box.cx, right - half, left + half);
+  out.cy = std::clamp(box.cy, bottom - half, top + half);
+  return out;
+}
+
 std::vector<CropBox> smooth_boxes(const std::vector<std::optional<CropBox>>& boxes, double fps,
                                   const CropOptions& options) {
   const int n = static_cast<int>(boxes.size());

@@ -42,6 +42,12 @@ CropBox crop_box_for(const BodyKeypoints& image_px, const CropOptions& options);
 std::vector<CropBox> smooth_boxes(const std::vector<std::optional<CropBox>>& boxes, double fps,
                                   const CropOptions& options);
 
+// `box` changed as little as it takes (moved, and grown only where the body is bigger) to keep every
+// keypoint at least `margin_fraction` x the keypoints' longer extent inside: a smoothed box lags a
+// body that moves or shrinks fast, and a render cut by the crop's edge shows as a flat edge in the
+// frame (UBC-Fashion A's hair on the first frame of a dance whose head drops 60 px in 5 frames).
+CropBox enclose(const CropBox& box, const BodyKeypoints& image_px, double margin_fraction);
+
 // size x size crop of `image` (any type; bilinear, outside the image: replicated border for
 // colour, zero for masks — `mask` picks which).
 cv::Mat crop_image(const cv::Mat& image, const CropBox& box, int size, bool mask = false);

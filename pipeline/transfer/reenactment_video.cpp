@@ -175,6 +175,9 @@ Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shar
   std::vector<std::optional<appearance::CropBox>> raw;
   for (const auto& k : joints_) raw.emplace_back(appearance::crop_box_for(k, {}));
   if (!raw.empty()) boxes_ = appearance::smooth_boxes(raw, fps, {});
+  // Smoothed, a box may lag the body and cut it; never within 10 % of its extent (the nominal
+  // margin is 15 %, CropOptions::margin 1.3).
+  for (size_t t = 0; t < boxes_.size(); ++t) boxes_[t] = appearance::enclose(boxes_[t], joints_[t], 0.1);
 }
 
 std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {

@@ -135,6 +135,33 @@ TEST(PersonCrop, BoxCoversThePoseAndSmoothingFillsGaps) {
   EXPECT_NEAR(smoothed[0].cx, 0, 1e-9);
 }
 
+// A smoothed box that lags the body is grown and moved just enough to keep the keypoints 10 % of
+// their extent inside; one that holds them is left alone.
+TEST(PersonCrop, EncloseKeepsTheBodyInsideALaggingBox) {
+  const BodyKeypoints pose = t_pose();  // x 20..108, y 20..110
+  const CropBox fits = crop_box_for(pose, {});
+  const CropBox same = enclose(fits, pose, 0.1);
+  EXPECT_DOUBLE_EQ(same.cx, fits.cx);
+  EXPECT_DOUBLE_EQ(same.cy, fits.cy);
+  EXPECT_DOUBLE_EQ(same.side_px, fits.side_px);
+  // A box of the right size 40 px too low: its top would cut the head. It moves up, no bigger.
+  const CropBox low{fits.cx, fits.cy + 40, fits.side_px};
+  const CropBox up = enclose(low, pose, 0.1);
+  EXPECT_NEAR(up.side_px, fits.side_px, 1e-9);
+  EXPECT_NEAR(up.cy - up.side_px / 2, 20 - 9.0, 1e-9);  // the head's margin: 0.1 x 90 px
+  EXPECT_NEAR(up.cx, fits.cx, 1e-9);
+  // A box too small for the body (it shrank ahead of it): grown to the body with its margin.
+  const CropBox small{64, 65, 60};
+  const CropBox grown = enclose(small, pose, 0.1);
+  EXPECT_NEAR(grown.side_px, 90 + 2 * 9.0, 1e-9);
+  for (const Eigen::Vector2f& p : pose.px) {
+    EXPECT_GE(p.y() - (grown.cy - grown.side_px / 2), 9 - 1e-6);
+    EXPECT_GE((grown.cy + grown.side_px / 2) - p.y(), 9 - 1e-6);
+    EXPECT_GE(p.x() - (grown.cx - grown.side_px / 2), 9 - 1e-6);
+    EXPECT_GE((grown.cx + grown.side_px / 2) - p.x(), 9 - 1e-6);
+  }
+}
+
 // Two frames of one person in `size` px crops: images from `image()`, a copy of `mask`, the T-pose.
 PersonDataset two_frames(int size, const std::function<cv::Mat()>& image, const cv::Mat& mask) {
   PersonDataset d;
