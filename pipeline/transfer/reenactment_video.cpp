@@ -1,5 +1,6 @@
 #include "pipeline/transfer/reenactment_video.h"
 
+#include <spdlog/fmt/ranges.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -177,13 +178,14 @@ Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shar
   if (!raw.empty()) boxes_ = appearance::smooth_boxes(raw, fps, {});
   // Smoothed, a box may lag the body and cut it; never within 10 % of its extent (the nominal
   // margin is 15 %, CropOptions::margin 1.3).
-  int64_t moved = 0;
+  std::vector<size_t> moved;
   for (size_t t = 0; t < boxes_.size(); ++t) {
     const appearance::CropBox b = appearance::enclose(boxes_[t], joints_[t], 0.1);
-    moved += b.cx != boxes_[t].cx || b.cy != boxes_[t].cy || b.side_px != boxes_[t].side_px;
+    if (b.cx != boxes_[t].cx || b.cy != boxes_[t].cy || b.side_px != boxes_[t].side_px) moved.push_back(t);
     boxes_[t] = b;
   }
-  spdlog::debug("{} of {} crop boxes moved or grown to keep the body inside", moved, boxes_.size());
+  spdlog::debug("{} of {} crop boxes moved or grown to keep the body inside (frames {})", moved.size(), boxes_.size(),
+                fmt::join(moved, " "));
 }
 
 std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
