@@ -173,6 +173,20 @@ int64_t start_frame(const std::string& at, const TrackedVideo& target, json& why
 // finds one near it, few enough to keep (each is the person's box at native size: ~3 MB at 1000 px).
 constexpr int kDetailReferences = 24;
 
+// Mean |render - frame| ([0, 1], over the rendered person) of the start posture's render against
+// the target's own crop there: 0.03-0.05 for a model of the target, fitted or not (measured in
+// docs/results/native.md), far more for one of another person.
+constexpr double kForeignModelL1 = 0.12;
+double start_render_l1(appearance::Renderer& renderer, const AppearanceReference& ref) {
+  const appearance::RenderedCrop r = renderer.render({ref.joints}, 1).front();
+  cv::Mat diff;
+  cv::absdiff(r.bgr, ref.crop, diff);
+  const cv::Mat person = r.alpha > 127;
+  if (cv::countNonZero(person) == 0) return 1;
+  const cv::Scalar m = cv::mean(diff, person);
+  return (m[0] + m[1] + m[2]) / (3 * 255.0);
+}
+
 // The renderer of the target person: `given` (--appearance-model, loaded before the minutes of
 // work), else the shipped model fitted to the target along its track. `auto` fits end early enough
 // for the command, begun at `started`, to end within the fit config's transfer_minutes once the
@@ -182,7 +196,8 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
                                                      const TrackedVideo& target, int64_t at, Clock::time_point started,
                                                      int64_t frames, Timings& timings, json& info,
                                                      std::future<std::vector<appearance::NativeReference>>& pending_references,
-                                                     std::shared_ptr<const std::vector<appearance::NativeReference>>& references) {
+                                                     std::shared_ptr<const std::vector<appearance::NativeReference>>& references,
+                                                     double& detail) {
   const auto t0 = Clock::now();
   std::shared_ptr<appearance::AppearanceModel> model = std::move(given);
   if (model) {
@@ -244,9 +259,24 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
   info["precision"] = appearance::render_precision_name(renderer->precision());
   const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
   renderer->set_appearance({ref.crop}, {ref.joints});
+  // At the start posture the render must give back the target's own frame. A model of someone else
+  // (`--appearance-model` fitted to another person) draws its own person instead, and the detail
+  // of the target's frames pasted onto that would give it the target's face over a stranger's
+  // clothes: then the detail is off.
+  const double start_l1 = start_render_l1(*renderer, ref);
+  info["start_render_l1"] = std::round(start_l1 * 1e4) / 1e4;
+  detail = o.detail;
+  if (detail > 0 && start_l1 > kForeignModelL1) {
+    detail = 0;
+    info["detail_off"] = fmt::format("the model's render of the start posture differs from the target's frame by "
+                                     "{:.3f} (above {}): a model of another person", start_l1, kForeignModelL1);
+    spdlog::warn("'{}' does not look like the target person (the start posture renders {:.3f} off her frame): the "
+                 "target's detail is not pasted onto it (fit one with --fit-appearance, the default)",
+                 o.appearance_model.empty() ? std::string("the appearance model") : o.appearance_model, start_l1);
+  }
   references = std::make_shared<const std::vector<appearance::NativeReference>>(pending_references.get());
   info["detail_references"] = references->size();
-  info["detail"] = o.detail;
+  info["detail"] = detail;
   timings.add("appearance", t0);
   return renderer;
 }
@@ -415,6 +445,7 @@ struct RenderJob {
   std::shared_ptr<appearance::Renderer> renderer;
   std::shared_ptr<Backdrop> backdrop;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;  // the detail's frames
+  double detail = 1;  // --detail, or 0 where the model is of another person (appearance_for)
   // --check-pose with --side-by-side: the result panel alone is also written here, for the check
   std::string check_video = {};
   // Filled in by render_and_encode: the frames that show the plate's never-seen region, and its
@@ -446,7 +477,7 @@ cv::Size render_and_encode(RenderJob& job, Timings& timings, std::optional<Debug
   const double fps_out = rate.value();
   std::vector<Compositor> comps;
   appearance::DetailOptions detail;
-  detail.strength = o.detail;
+  detail.strength = job.detail;
   for (const ProjectedMotion& m : job.motions)
     comps.emplace_back(job.renderer, job.backdrop, m.joints, fps_out, job.references, detail);
   const int64_t T = comps.front().frames();
@@ -783,11 +814,12 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
 
   json appearance_info;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;
+  double detail = o.detail;
   int64_t frames_out = 0;
   for (const ProjectedMotion& m : motions) frames_out += m.poses.frames;
   auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, t0, frames_out, timings,
-                                 appearance_info, pending_references, references);
-  RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references};
+                                 appearance_info, pending_references, references, detail);
+  RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references, detail};
   if (o.check_pose && o.side_by_side)  // the check scores the result panel alone
     job.check_video =
         (fs::temp_directory_path() / ("reenact-check-pose-" + std::to_string(::getpid()) + ".mp4")).string();

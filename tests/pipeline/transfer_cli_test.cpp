@@ -87,6 +87,11 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   // Each frame's nearer of the two side labellings: never further, and not nothing.
   EXPECT_LE(pc["error_torso_either_side"].get<double>(), pc["error_torso"].get<double>());
   EXPECT_GT(pc["error_torso_either_side"].get<double>(), 0.01);
+  // The shipped model is the aerobics woman's: at the start posture it gives her frame back, so
+  // her frames' detail is pasted onto it.
+  EXPECT_LT(j["appearance"]["start_render_l1"].get<double>(), 0.08) << j["appearance"].dump();
+  EXPECT_EQ(j["appearance"]["detail"], 1.0);
+  EXPECT_FALSE(j["appearance"].contains("detail_off"));
   // Behavior codes of the one window, and its distance to the source's.
   ASSERT_EQ(j["windows"].size(), 1u);
   EXPECT_GT(j["windows"][0]["d_beta"].get<double>(), 0);
@@ -321,6 +326,21 @@ TEST(TransferCli, SampleRendersAGridOfNewBehaviours) {
   EXPECT_TRUE(b["page_errors"].empty()) << b.dump();
   EXPECT_EQ(b["stepped"]["panels"].size(), 5u);
   EXPECT_EQ(b["stepped"]["frame"], "10");
+}
+
+// A model of another person (the shipped one, the aerobics woman's, onto the dumbbell man) draws
+// its own person: the target's detail is not pasted onto it (the man's face over her clothes), and
+// the summary says why.
+TEST(TransferCli, AModelOfAnotherPersonGetsNoneOfTheTargetsDetail) {
+  Clips c;
+  const json j = parse(c.run("transfer " + shell_quote(c.target) + " " + shell_quote(c.source) +
+                             " --appearance-model " + shell_quote(shipped_model()) + " --json -o " +
+                             shell_quote(c.dir.file("out.mp4"))));
+  ASSERT_FALSE(j.empty());
+  EXPECT_GT(j["appearance"]["start_render_l1"].get<double>(), 0.12) << j["appearance"].dump();
+  EXPECT_EQ(j["appearance"]["detail"], 0.0);
+  EXPECT_NE(j["appearance"]["detail_off"].get<std::string>().find("another person"), std::string::npos);
+  EXPECT_TRUE(fs::exists(c.dir.file("out.mp4")));
 }
 
 // A model fitted to the target (here from a tiny fresh model, 0.1 min) is cached: the second run
