@@ -270,9 +270,13 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
     detail = 0;
     info["detail_off"] = fmt::format("the model's render of the start posture differs from the target's frame by "
                                      "{:.3f} (above {}): a model of another person", start_l1, kForeignModelL1);
-    spdlog::warn("'{}' does not look like the target person (the start posture renders {:.3f} off her frame): the "
-                 "target's detail is not pasted onto it (fit one with --fit-appearance, the default)",
-                 o.appearance_model.empty() ? std::string("the appearance model") : o.appearance_model, start_l1);
+    if (!o.appearance_model.empty())
+      spdlog::warn("'{}' does not draw the target person (its render of the start posture is {:.3f} off the target's "
+                   "frame): the target's detail is left out; leave out --appearance-model to fit one to the target",
+                   o.appearance_model, start_l1);
+    else
+      spdlog::warn("the fitted appearance model renders the start posture {:.3f} off the target's frame: the "
+                   "target's detail is left out (a longer --fit-appearance may fit the person better)", start_l1);
   }
   references = std::make_shared<const std::vector<appearance::NativeReference>>(pending_references.get());
   info["detail_references"] = references->size();
