@@ -192,7 +192,7 @@ std::vector<std::string> NpyArray::to_strings() const {
   return out;
 }
 
-NpyArray parse_npy(const std::vector<uint8_t>& bytes, const std::string& where) {
+NpyArray parse_npy(std::vector<uint8_t> bytes, const std::string& where) {
   auto bad = [&](const std::string& why) { return Error(ErrorCode::kInput, "'" + where + "': not a valid .npy array: " + why); };
   if (bytes.size() < 10 || std::memcmp(bytes.data(), "\x93NUMPY", 6) != 0) throw bad("missing the \\x93NUMPY magic");
   const int major = bytes[6];
@@ -244,15 +244,20 @@ NpyArray parse_npy(const std::vector<uint8_t>& bytes, const std::string& where) 
     throw bad("unsupported dtype '" + d + "' (use float32/64, int32/64, uint8, bool or unicode)");
   }
   const size_t data_offset = offset + header_len;
+  // The data keep the entry's buffer, its header cut off in place: no second copy (a track's
+  // masks are 69 MB for 10 s of 720p).
   if (a.dtype == DType::kObject) {
-    a.data.assign(bytes.begin() + data_offset, bytes.end());
+    bytes.erase(bytes.begin(), bytes.begin() + data_offset);
+    a.data = std::move(bytes);
     return a;
   }
   const size_t need = static_cast<size_t>(a.size()) * element_bytes(a);
   if (bytes.size() - data_offset < need)
     throw bad("shape " + a.shape_str() + " needs " + std::to_string(need) + " bytes, file has " +
               std::to_string(bytes.size() - data_offset));
-  a.data.assign(bytes.begin() + data_offset, bytes.begin() + data_offset + need);
+  bytes.erase(bytes.begin(), bytes.begin() + data_offset);
+  bytes.resize(need);
+  a.data = std::move(bytes);
   return a;
 }
 
@@ -281,6 +286,7 @@ NpzArchive NpzArchive::read(const std::string& path) {
   if (!zip) throw Error(ErrorCode::kInput, "cannot open '" + path + "': not an .npz (zip) archive");
   NpzArchive archive;
   archive.path_ = path;
+  const zip_uint64_t file_bytes = fs::file_size(path, ec);
   const zip_int64_t n = zip_get_num_entries(zip.get(), 0);
   for (zip_int64_t i = 0; i < n; ++i) {
     zip_stat_t st;
@@ -294,6 +300,11 @@ NpzArchive NpzArchive::read(const std::string& path) {
     // declare gigabytes (found by fuzzing); memory then follows the data actually there.
     std::vector<uint8_t> bytes;
     constexpr zip_uint64_t kChunk = 1 << 20;
+    // Room for what the entry can hold (deflate expands at most 1032:1), so the chunks do not
+    // regrow and copy the buffer.
+    if (st.valid & ZIP_STAT_COMP_SIZE)
+      bytes.reserve(static_cast<size_t>(
+          std::min<zip_uint64_t>(st.size, std::min<zip_uint64_t>(st.comp_size, file_bytes) * 1032 + kChunk)));
     while (bytes.size() < st.size) {
       const size_t at = bytes.size();
       bytes.resize(at + static_cast<size_t>(std::min<zip_uint64_t>(kChunk, st.size - at)));
@@ -308,7 +319,7 @@ NpzArchive NpzArchive::read(const std::string& path) {
     if (bytes.size() != st.size)
       throw Error(ErrorCode::kInput, "'" + path + "': entry '" + name + "' is truncated or corrupt");
     name.resize(name.size() - 4);
-    archive.arrays_[name] = parse_npy(bytes, path + ":" + name);
+    archive.arrays_[name] = parse_npy(std::move(bytes), path + ":" + name);
   }
   return archive;
 }

@@ -44,7 +44,7 @@ struct NpyArray {
 };
 
 // Parses / writes one .npy file's bytes. `where` names the file for error messages.
-NpyArray parse_npy(const std::vector<uint8_t>& bytes, const std::string& where);
+NpyArray parse_npy(std::vector<uint8_t> bytes, const std::string& where);
 std::vector<uint8_t> serialize_npy(const NpyArray& array);
 
 class NpzArchive {

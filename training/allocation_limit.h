@@ -25,6 +25,16 @@ class AllocationLimit {
   ~AllocationLimit() { state().active = false; }
   AllocationLimit(const AllocationLimit&) = delete;
   AllocationLimit& operator=(const AllocationLimit&) = delete;
+  // Puts the counting allocator in place (once; a limit's first use does it too). Call it before
+  // a limited load runs beside other threads that allocate tensors, so none sees the swap.
+  static void install() {
+    static std::once_flag once;
+    static Counting counting;
+    std::call_once(once, [] {
+      counting.base = c10::GetCPUAllocator();
+      c10::SetCPUAllocator(&counting, /*priority=*/100);
+    });
+  }
 
  private:
   struct State {
@@ -50,14 +60,6 @@ class AllocationLimit {
     }
     c10::DeleterFnPtr raw_deleter() const override { return base->raw_deleter(); }
   };
-  static void install() {
-    static std::once_flag once;
-    static Counting counting;
-    std::call_once(once, [] {
-      counting.base = c10::GetCPUAllocator();
-      c10::SetCPUAllocator(&counting, /*priority=*/100);
-    });
-  }
 };
 
 }  // namespace reenact::training

@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
 #include <future>
 #include <iostream>
 #include <memory>
@@ -45,6 +46,7 @@
 #include "pipeline/transfer/placement.h"
 #include "pipeline/transfer/reenactment_video.h"
 #include "pipeline/transfer/tracked_video.h"
+#include "training/allocation_limit.h"
 
 namespace reenact::pipeline {
 namespace {
@@ -696,8 +698,37 @@ Source load_source(const ReenactCliOptions& o, const GlobalOptions& g, Timings& 
 // The target tracked, and (transfer) the source beside it on another thread: the pose networks
 // take one core each (pose/video_track.cpp), so on two cores the two take about as long as the
 // longer one. One bar for both, drawn by this thread.
+// The behavior model, loaded beside the tracking (0.3 s of a warm run's serial start). A bad file
+// still fails before minutes of work: check() at the tracking's frames rethrows its error once ready.
+class PendingBehaviorModel {
+ public:
+  PendingBehaviorModel(const std::string& path, bool needs_flow) {
+    if (!fs::is_regular_file(path)) behavior::load_behavior_model(path);  // its own message, at once
+    training::AllocationLimit::install();  // before the tracking's threads allocate
+    loading_ = std::async(std::launch::async, [path, needs_flow] {
+      behavior::BehaviorModel m = behavior::load_behavior_model(path);
+      if (needs_flow && !m.has_flow())
+        throw Error(ErrorCode::kModel, "'" + path + "' has no normalizing flow; use --from prior, or a model "
+                                       "trained with 'reenact train flow'");
+      return m;
+    });
+  }
+  void check() {
+    if (!model_ && loading_.wait_for(std::chrono::seconds(0)) == std::future_status::ready) model_ = loading_.get();
+  }
+  behavior::BehaviorModel get() {
+    if (!model_) model_ = loading_.get();
+    return std::move(*model_);
+  }
+
+ private:
+  std::future<behavior::BehaviorModel> loading_;  // its destructor waits: no load outlives the run
+  std::optional<behavior::BehaviorModel> model_;
+};
+
+// `poll` runs on this thread at each of the target's tracked frames and while it waits for the source's.
 TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool sampling, std::optional<Source>& source,
-                        Timings& timings) {
+                        Timings& timings, const std::function<void()>& poll) {
   // Each tracking thread sets its own torch threads and OpenCV's (global) for its run and puts back
   // what it found: whichever ends last would leave the other's setting. Put back this thread's here.
   struct Threads {
@@ -729,12 +760,14 @@ TrackedVideo track_both(const ReenactCliOptions& o, const GlobalOptions& g, bool
   try {
     target.emplace(track(o, g, o.target, "target", true, timings, [&](int64_t done, int64_t) {
       if (source_failed) throw Error(ErrorCode::kInterrupted, "the target's tracking was abandoned");
+      poll();
       target_done = done;
       bar.update(source_done + target_done);
     }));
     if (pending.valid()) {
       while (pending.wait_for(std::chrono::milliseconds(100)) != std::future_status::ready) {
         throw_if_interrupted();
+        poll();
         bar.update(source_done + target_done);
       }
       source.emplace(pending.get());
@@ -766,10 +799,7 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
     throw Error(ErrorCode::kInput, "the source '" + o.source + "' does not exist");
   if (!fs::is_regular_file(o.target)) throw Error(ErrorCode::kInput, "the target video '" + o.target + "' does not exist");
   const RootMode root_mode = parse_root_mode(o.root);
-  behavior::BehaviorModel model = behavior::load_behavior_model(o.behavior_model);
-  if (sampling && o.from == "flow" && !model.has_flow())
-    throw Error(ErrorCode::kModel, "'" + o.behavior_model + "' has no normalizing flow; use --from prior, or a model "
-                                   "trained with 'reenact train flow'");
+  PendingBehaviorModel pending_model(o.behavior_model, sampling && o.from == "flow");
   std::shared_ptr<appearance::AppearanceModel> appearance_model;  // a bad file fails before minutes of work
   if (!o.appearance_model.empty())
     appearance_model = std::make_shared<appearance::AppearanceModel>(appearance::load_appearance_model(o.appearance_model));
@@ -781,7 +811,8 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
   fit_threads_to_load();
   Timings timings;
   std::optional<Source> source;
-  const TrackedVideo target = track_both(o, g, sampling, source, timings);
+  const TrackedVideo target = track_both(o, g, sampling, source, timings, [&] { pending_model.check(); });
+  behavior::BehaviorModel model = pending_model.get();
   json start_info;
   const int64_t at = start_frame(o.at, target, start_info);
   spdlog::info("start posture: frame {} of the target ({:.2f} s)", at, at / target.fps);

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <cstdlib>
 #include <string>
 #include <thread>
@@ -75,8 +76,21 @@ void fit_threads_to_load() {
   const int threads = at::get_num_threads();
   if (threads < 2) return;
   // Busy cores right now, from two /proc/stat samples 100 ms apart (the load average would count
-  // our own previous run).
-  auto sample = [](double& busy, double& total) {
+  // our own previous run), less this process's own (a model loading on a thread of ours meanwhile).
+  auto own = []() -> double {  // this process's user + system ticks, as /proc/stat counts them
+    FILE* f = std::fopen("/proc/self/stat", "r");
+    if (!f) return 0;
+    char line[1024] = {};
+    const size_t got = std::fread(line, 1, sizeof line - 1, f);
+    std::fclose(f);
+    const char* after = std::strrchr(line, ')');  // the command name may hold spaces
+    if (!got || !after) return 0;
+    double utime = 0, stime = 0;
+    // After the name: state, then 10 fields, then utime and stime (proc(5) fields 14 and 15).
+    if (std::sscanf(after + 1, " %*c %*s %*s %*s %*s %*s %*s %*s %*s %*s %*s %lf %lf", &utime, &stime) != 2) return 0;
+    return utime + stime;
+  };
+  auto sample = [&own](double& busy, double& total) {
     FILE* f = std::fopen("/proc/stat", "r");
     if (!f) return false;
     double v[8] = {};
@@ -85,7 +99,7 @@ void fit_threads_to_load() {
     if (n < 5) return false;
     total = 0;
     for (double x : v) total += x;
-    busy = total - v[3] - v[4];  // minus idle and iowait
+    busy = total - v[3] - v[4] - own();  // minus idle and iowait, and ours
     return true;
   };
   double b0, t0, b1, t1;

@@ -114,7 +114,8 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
   FittedAppearance out;
   const pose::VideoTrack& track = *r.track;
   const std::string& video = track.video;
-  appearance::AppearanceModel model = appearance::load_appearance_model(r.base_model);
+  if (!fs::is_regular_file(r.base_model))  // named now: its hash is in the key
+    throw Error(ErrorCode::kModel, "base appearance model '" + r.base_model + "' not found");
   const std::string config = r.config.empty() ? default_fit_config_path() : r.config;
   const FitOptions fit = load_fit_options(config);
   const double minutes = r.until_plateau && r.minutes <= 0 ? fit.auto_minutes : r.minutes;
@@ -162,6 +163,8 @@ FittedAppearance fit_appearance(const AppearanceFitRequest& r, const FitCallback
     if (const int stale = io::remove_stale_parts(out.path, 0); stale > 0)
       spdlog::info("removed {} part file(s) a killed fit left in the cache", stale);
   }
+  // Loaded only for a fit: a cached model's run does not read it (0.2 s of a warm transfer).
+  appearance::AppearanceModel model = appearance::load_appearance_model(r.base_model);
   const appearance::PersonDataset data = fit_dataset(track, model.resolution(), cb.dataset);
   // The budget, counted like the ceiling from the fit's start (dataset included): the ceiling, or
   // less where the caller must be done earlier, never under the floor.

@@ -334,19 +334,29 @@ CleanPlate build_aligned_clean_plate(const std::vector<cv::Mat>& frames, const s
   return build_clean_plate(warped, warped_masks, options, seen);
 }
 
+namespace {
+
+cv::Mat gain_table(const cv::Vec3d& gain, const cv::Vec3d& offset) {
+  // Each of the 256 values through the float arithmetic a whole frame took before (0.7 of 1.5 CPU
+  // seconds of a hand-held target's backdrop): a table of the very same results.
+  cv::Mat values(1, 256, CV_8UC3), f, table;
+  for (int v = 0; v < 256; ++v) values.at<cv::Vec3b>(v) = cv::Vec3b::all(static_cast<uchar>(v));
+  values.convertTo(f, CV_32FC3);
+  cv::multiply(f, cv::Scalar(gain[0], gain[1], gain[2]), f);
+  cv::add(f, cv::Scalar(offset[0], offset[1], offset[2]), f);
+  f.convertTo(table, CV_8UC3);
+  return table;
+}
+
+}  // namespace
+
 cv::Mat plate_in_frame(const cv::Mat& plate, const FrameAlignment& alignment) {
   cv::Mat out;
   // dst(x) = plate(to_reference · x): the frame's pixel x shows the reference's point.
   cv::warpPerspective(plate, out, alignment.to_reference, plate.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
                       cv::BORDER_REPLICATE);
   const cv::Vec3d &g = alignment.gain, &b = alignment.offset;
-  if (g != cv::Vec3d(1, 1, 1) || b != cv::Vec3d(0, 0, 0)) {
-    cv::Mat f;
-    out.convertTo(f, CV_32FC3);
-    cv::multiply(f, cv::Scalar(g[0], g[1], g[2]), f);
-    cv::add(f, cv::Scalar(b[0], b[1], b[2]), f);
-    f.convertTo(out, CV_8UC3);
-  }
+  if (g != cv::Vec3d(1, 1, 1) || b != cv::Vec3d(0, 0, 0)) cv::LUT(out, gain_table(g, b), out);
   return out;
 }
 

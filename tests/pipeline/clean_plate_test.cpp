@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <utility>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
@@ -70,6 +71,32 @@ namespace {
 // A person who never moves away (the aerobics woman's mask, her place in the studio covered in
 // every frame): the never-seen region is filled so that it does not show as a silhouette, and
 // pixels free on a single frame (where her shadow or blurred edge may be) no longer draw one.
+// The plate brought into a frame of a moving camera takes that frame's exposure (gain, offset per
+// channel): through a table of the 256 values now, the same bytes as the float arithmetic over the
+// whole frame it replaced.
+TEST(CleanPlate, APlateInAFrameTakesItsExposureExactlyAsTheFloatArithmetic) {
+  io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
+  io::Frame f;
+  ASSERT_TRUE(reader.read(f));
+  FrameAlignment a;
+  a.to_reference = cv::Matx33d(1.01, 0.004, -7.5, -0.003, 0.995, 4.25, 1e-6, -2e-6, 1);
+  for (const auto& [gain, offset] : {std::pair{cv::Vec3d(1.07, 0.93, 1.21), cv::Vec3d(-3.5, 4.25, 10.6)},
+                                     std::pair{cv::Vec3d(0.8, 1, 1.4), cv::Vec3d(0.5, -0.5, -20)}}) {
+    a.gain = gain, a.offset = offset;
+    cv::Mat warped, fl, expected;
+    cv::warpPerspective(f.bgr, warped, a.to_reference, f.bgr.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                        cv::BORDER_REPLICATE);
+    warped.convertTo(fl, CV_32FC3);
+    cv::multiply(fl, cv::Scalar(gain[0], gain[1], gain[2]), fl);
+    cv::add(fl, cv::Scalar(offset[0], offset[1], offset[2]), fl);
+    fl.convertTo(expected, CV_8UC3);
+    const cv::Mat got = plate_in_frame(f.bgr, a);
+    ASSERT_EQ(got.size(), expected.size());
+    EXPECT_EQ(cv::norm(got, expected, cv::NORM_INF), 0);
+    EXPECT_GT(cv::norm(got, warped, cv::NORM_INF), 10);  // the exposure was applied
+  }
+}
+
 TEST(CleanPlate, APersonWhoNeverMovesLeavesNoSilhouette) {
   io::VideoReader reader(test::data_file("videos/sports2d_demo4_walk_sideview.mp4"));
   io::Frame f;

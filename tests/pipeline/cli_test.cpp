@@ -6,13 +6,17 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <ATen/Parallel.h>
+
 #include <algorithm>
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <thread>
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/video/video_reader.h"
+#include "pipeline/process/process_settings.h"
 #include "pipeline/process/progress.h"
 #include "tests/support/test_support.h"
 
@@ -228,6 +232,30 @@ TEST(Cli, DefaultThreadCountFollowsTheFreeCores) {
                                   "; status=$?; kill $pids; exit $status)");
   ASSERT_EQ(chosen.exit_code, 0) << chosen.err;
   if (cores >= 2) EXPECT_NE(chosen.err.find("use --threads 1"), std::string::npos) << chosen.err;
+}
+
+// Only other processes count: a thread of this one busy while the load is sampled (the behavior
+// model loads beside the tracking) leaves the thread count alone. It took a warm transfer's render
+// to one thread (the network 7.0 -> 10.0 s).
+TEST(Cli, ThisProcesssOwnBusyThreadIsNoOtherLoad) {
+  if (std::thread::hardware_concurrency() < 2) GTEST_SKIP() << "one core: nothing to leave alone";
+  const int before = at::get_num_threads();
+  at::set_num_threads(2);
+  pipeline::fit_threads_to_load();
+  if (at::get_num_threads() != 2) {  // other processes keep the machine busy: the case this is not
+    at::set_num_threads(before);
+    GTEST_SKIP() << "the machine is busy without us";
+  }
+  std::atomic<bool> stop{false};
+  std::thread spin([&stop] {
+    volatile uint64_t n = 0;
+    while (!stop) n = n + 1;
+  });
+  pipeline::fit_threads_to_load();
+  stop = true;
+  spin.join();
+  EXPECT_EQ(at::get_num_threads(), 2);
+  at::set_num_threads(before);
 }
 
 }  // namespace
