@@ -257,15 +257,19 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
     model = std::make_shared<appearance::AppearanceModel>(std::move(f.model));
   }
   model->eval();
+  const auto t_model = Clock::now();
   auto renderer = std::make_shared<appearance::Renderer>(model, appearance::parse_render_precision(o.precision));
+  const auto t_renderer = Clock::now();
   info["precision"] = appearance::render_precision_name(renderer->precision());
   const AppearanceReference ref = reference_crop(target, at, renderer->resolution());
+  const auto t_crop = Clock::now();
   renderer->set_appearance({ref.crop}, {ref.joints});
   // At the start posture the render must give back the target's own frame. A model of someone else
   // (`--appearance-model` fitted to another person) draws its own person instead, and the detail
   // of the target's frames pasted onto that would give it the target's face over a stranger's
   // clothes: then the detail is off.
   const double start_l1 = start_render_l1(*renderer, ref);
+  const auto t_start = Clock::now();
   info["start_render_l1"] = std::round(start_l1 * 1e4) / 1e4;
   detail = o.detail;
   if (detail > 0 && start_l1 > kForeignModelL1) {
@@ -281,6 +285,10 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
                    "target's detail is left out (a longer --fit-appearance may fit the person better)", start_l1);
   }
   references = std::make_shared<const std::vector<appearance::NativeReference>>(pending_references.get());
+  const auto s = [](Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); };
+  spdlog::debug("appearance stage: model {:.2f} s, renderer {:.2f} s, start crop {:.2f} s, appearance and start "
+                "render {:.2f} s, waiting for the detail's frames {:.2f} s", s(t0, t_model), s(t_model, t_renderer),
+                s(t_renderer, t_crop), s(t_crop, t_start), s(t_start, Clock::now()));
   info["detail_references"] = references->size();
   info["detail"] = detail;
   timings.add("appearance", t0);

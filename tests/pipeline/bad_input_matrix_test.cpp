@@ -151,6 +151,14 @@ std::vector<Case> cases() {
                                             " -o {O}/t.mp4", 3, "{D}/text.mp4"},
       {"transfer: garbage appearance model", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model {D}/garbage.pt -o "
                                              "{O}/t.mp4", 5, "{D}/garbage.pt"},
+      // The behavior model loads beside the tracking: its errors are still its own, named.
+      {"transfer: garbage behavior model", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model " + kAppearance +
+                                               " --behavior-model {D}/garbage.pt -o {O}/t.mp4", 5, "{D}/garbage.pt"},
+      {"transfer: missing behavior model", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model " + kAppearance +
+                                               " --behavior-model {D}/missing.pt -o {O}/t.mp4", 5, "{D}/missing.pt"},
+      {"sample: appearance model as behavior model", "sample {D}/good.mp4 --appearance-model " + kAppearance +
+                                                         " --behavior-model " + kAppearance + " -o {O}/t.mp4", 5,
+       "default.pt"},
       {"transfer: output folder missing", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model " + kAppearance +
                                               " -o {O}/no/t.mp4", 7, "{O}/no"},
       {"transfer: --at past the end", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model " + kAppearance +
