@@ -30,6 +30,11 @@ void DetailOptions::validate() const {
   if (max_side_px < 16 || max_side_px > 8192) fail("max_side_px", std::to_string(max_side_px), "must be in [16, 8192]");
 }
 
+double detail_strength_for(double at_one, double goal, double most) {
+  if (!(at_one > 0) || !std::isfinite(at_one)) return 1;
+  return std::clamp(std::sqrt(goal / at_one), 1.0, std::max(1.0, most));
+}
+
 int native_side(const CropBox& box, const DetailOptions& options) {
   return static_cast<int>(std::clamp<long>(std::lround(box.side_px), 16, options.max_side_px));
 }

@@ -74,6 +74,12 @@ struct DetailOptions {
   void validate() const;        // Error(kConfig) naming the field
 };
 
+// `--detail auto`: the strength that brings the rendered person's sharpness against the target's
+// own video (sharpness_against) from `at_one`, measured at strength 1, to `goal`. The band's energy
+// grows with the square of its strength (dance -> UBC B: 0.191 at 1, 0.398 at 1.5), so
+// sqrt(goal / at_one), kept within [1, most]; 1 where at_one is not a positive number.
+double detail_strength_for(double at_one, double goal, double most);
+
 // The side in px of the crop for `box` at the person's size: round(box.side_px), 16 .. max_side_px.
 int native_side(const CropBox& box, const DetailOptions& options);
 

@@ -66,7 +66,7 @@ struct ReenactCliOptions {
   std::string fit = "auto";         // --fit-appearance: auto (until the held-out L1 stops improving) or minutes
   std::string fit_config;          // how the fit trains ("" = configs/appearance/fit.yaml)
   double fps = 0;
-  double detail = 1;               // the reference frame's detail at the person's size (appearance/native_render.h)
+  std::string detail = "auto";     // the reference frame's detail at the person's size (appearance/native_render.h)
   int crf = 16, count = 1, windows = 1, batch = 8;
   uint64_t seed = 0;
   bool no_cache = false, side_by_side = false, json = false, check_pose = false, strict = false;
@@ -179,6 +179,12 @@ constexpr int kDetailReferences = 24;
 // the target's own crop there: 0.03-0.05 for a model of the target, fitted or not (measured in
 // docs/results/native.md), far more for one of another person.
 constexpr double kForeignModelL1 = 0.12;
+// --detail auto: the strength (1 .. kDetailMostStrength) that brings the rendered person's sharpness
+// against the target's own video to the goal, measured on kDetailSamples frames spread over the
+// output before the render (docs/results/native.md: UBC B's soft video 0.19 -> 0.30 in a transfer;
+// the aerobics woman's and UBC A's, sharper already, keep about 1).
+constexpr double kDetailSharpnessGoal = 0.3, kDetailMostStrength = 1.5;
+constexpr int kDetailSamples = 8;
 double start_render_l1(appearance::Renderer& renderer, const AppearanceReference& ref) {
   const appearance::RenderedCrop r = renderer.render({ref.joints}, 1).front();
   cv::Mat diff;
@@ -271,7 +277,7 @@ std::shared_ptr<appearance::Renderer> appearance_for(const ReenactCliOptions& o,
   const double start_l1 = start_render_l1(*renderer, ref);
   const auto t_start = Clock::now();
   info["start_render_l1"] = std::round(start_l1 * 1e4) / 1e4;
-  detail = o.detail;
+  detail = o.detail == "auto" ? 1 : std::stod(o.detail);
   if (detail > 0 && start_l1 > kForeignModelL1) {
     detail = 0;
     info["detail_off"] = fmt::format("the model's render of the start posture differs from the target's frame by "
@@ -460,6 +466,8 @@ struct RenderJob {
   std::shared_ptr<Backdrop> backdrop;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;  // the detail's frames
   double detail = 1;  // --detail, or 0 where the model is of another person (appearance_for)
+  bool detail_auto = false;  // --detail auto: render_and_encode sets `detail` from the sharpness it measures
+  double detail_at_one = -1;  // ... that sharpness, at strength 1 (NaN: nothing measured)
   // --check-pose with --side-by-side: the result panel alone is also written here, for the check
   std::string check_video = {};
   // Filled in by render_and_encode: the frames that show the plate's never-seen region, and its
@@ -494,6 +502,13 @@ cv::Size render_and_encode(RenderJob& job, Timings& timings, std::optional<Debug
   detail.strength = job.detail;
   for (const ProjectedMotion& m : job.motions)
     comps.emplace_back(job.renderer, job.backdrop, m.joints, fps_out, job.references, detail);
+  if (job.detail_auto) {  // one strength for every sample, from the first's frames
+    job.detail_at_one = comps.front().calibrate_detail(kDetailSharpnessGoal, kDetailMostStrength, kDetailSamples);
+    job.detail = comps.front().detail_strength();
+    for (Compositor& c : comps) c.set_detail_strength(job.detail);
+    spdlog::info("detail strength {:.2f}: the rendered person's sharpness against the target's video {:.3f} at 1, "
+                 "goal {}", job.detail, job.detail_at_one, kDetailSharpnessGoal);
+  }
   const int64_t T = comps.front().frames();
   if (debug) {
     json camera = camera_json(job.target.camera_motion, job.backdrop->mode());
@@ -857,12 +872,13 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
 
   json appearance_info;
   std::shared_ptr<const std::vector<appearance::NativeReference>> references;
-  double detail = o.detail;
+  double detail = 1;
   int64_t frames_out = 0;
   for (const ProjectedMotion& m : motions) frames_out += m.poses.frames;
   auto renderer = appearance_for(o, g, std::move(appearance_model), target, at, t0, frames_out, timings,
                                  appearance_info, pending_references, references, detail);
   RenderJob job{o, g, source ? &*source : nullptr, target, at, motions, renderer, backdrop, references, detail};
+  job.detail_auto = o.detail == "auto" && detail > 0;
   if (o.check_pose && o.side_by_side)  // the check scores the result panel alone
     job.check_video =
         (fs::temp_directory_path() / ("reenact-check-pose-" + std::to_string(::getpid()) + ".mp4")).string();
@@ -889,6 +905,12 @@ int run_reenact(const ReenactCliOptions& o, const GlobalOptions& g, bool samplin
     summary["seed"] = o.seed;
   }
   summary["windows"] = windows;
+  if (job.detail_auto) {  // the strength render_and_encode chose, and from what
+    appearance_info["detail"] = std::round(job.detail * 1000) / 1000;
+    appearance_info["detail_auto"] = {{"sharpness_at_1", std::isfinite(job.detail_at_one) ? json(job.detail_at_one) : json()},
+                                      {"goal", kDetailSharpnessGoal}, {"most", kDetailMostStrength},
+                                      {"samples", kDetailSamples}};
+  }
   summary["appearance"] = appearance_info;
   if (job.sharpness_frames > 0)  // 1 = the rendered person as sharp as the target's own video shows them
     summary["appearance"]["sharpness_vs_target"] = {{"mean", job.sharpness}, {"frames", job.sharpness_frames}};
@@ -944,9 +966,20 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
   c->add_flag("--check-pose", o.check_pose, "Re-detect the pose in the output and report how well it follows the "
                                             "rendered poses (in the JSON summary)");
   c->add_option("--detail", o.detail, "How much of the target frame's own detail (texture, face, hands) the person "
-                                      "takes at their size in the video: 0 = the renderer's crop scaled up, 1 = full")
+                                      "takes at their size in the video: 0 = the renderer's crop scaled up, 1 = full, "
+                                      "up to 2; auto = 1 to 1.5, as much as brings the person to a third of the "
+                                      "video's own sharpness (a soft video takes more)")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 2.0));
+      ->check([](const std::string& v) {
+        if (v == "auto") return std::string();
+        try {
+          size_t used = 0;
+          const double d = std::stod(v, &used);
+          if (used == v.size() && d >= 0 && d <= 2) return std::string();
+        } catch (const std::exception&) {
+        }
+        return "give auto or a number in [0, 2], not '" + v + "'";
+      });
   c->add_option("--render-batch", o.batch, "Crops per renderer call (speed / memory trade-off)")
       ->capture_default_str()
       ->check(CLI::Range(1, 64));

@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <future>
+#include <limits>
 
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgproc.hpp>
@@ -266,6 +267,35 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
     if (f.sharpness >= 0) sharp_sum_ += f.sharpness, ++sharp_frames_;
   composite_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   return out;
+}
+
+double Compositor::calibrate_detail(double goal, double most, int samples) {
+  const int S = renderer_->resolution();
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  if (!references_ || references_->empty() || frames() == 0 || samples < 1) return nan;
+  std::vector<int64_t> ts;
+  for (int i = 0; i < samples; ++i) ts.push_back((2 * i + 1) * frames() / (2 * samples));
+  ts.erase(std::unique(ts.begin(), ts.end()), ts.end());
+  std::vector<BodyKeypoints> crops;
+  for (int64_t t : ts) crops.push_back(appearance::to_crop(joints_[t], boxes_[t], S));
+  std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+  appearance::DetailOptions at_one = detail_;
+  at_one.strength = 1;
+  double sum = 0;
+  int n = 0;
+  for (size_t i = 0; i < ts.size(); ++i) {  // as compose() measures its frames
+    appearance::RenderedCrop& r = rendered[i];
+    cv::threshold(r.alpha, r.alpha, 6, 255, cv::THRESH_TOZERO);
+    appearance::clean_alpha(r.alpha, crops[i]);
+    const appearance::NativeReference* ref = appearance::nearest_reference(*references_, joints_[ts[i]]);
+    if (!ref) continue;
+    const appearance::RenderedCrop big = appearance::native_crop(r, boxes_[ts[i]], joints_[ts[i]], ref, at_one);
+    const double s = appearance::sharpness_against(big.bgr, big.alpha, *ref, 2.0 * ref->frame.cols / S);
+    if (std::isfinite(s)) sum += s, ++n;
+  }
+  const double measured = n > 0 ? sum / n : nan;
+  detail_.strength = appearance::detail_strength_for(measured, goal, most);
+  return measured;
 }
 
 AppearanceReference reference_crop(const TrackedVideo& video, int64_t frame, int size) {

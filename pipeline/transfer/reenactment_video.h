@@ -120,6 +120,12 @@ class Compositor {
   // Over the frames composed so far with a reference: their mean sharpness and how many they are.
   double sharpness() const { return sharp_frames_ > 0 ? sharp_sum_ / sharp_frames_ : -1; }
   int64_t sharpness_frames() const { return sharp_frames_; }
+  // The detail's strength for a sharpness of `goal` (appearance::detail_strength_for), from
+  // `samples` frames spread over the video rendered and measured at strength 1 before any is
+  // composed; sets it and returns that measure (NaN where nothing could be measured: strength 1).
+  double calibrate_detail(double goal, double most, int samples);
+  double detail_strength() const { return detail_.strength; }
+  void set_detail_strength(double strength) { detail_.strength = strength; }
 
  private:
   double network_s_ = 0, composite_s_ = 0, shown_contrast_sum_ = 0, sharp_sum_ = 0;

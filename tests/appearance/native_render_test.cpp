@@ -5,6 +5,7 @@
 // real clip the shipped model with the detail is sharper than scaled up, at no worse masked L1.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -261,6 +262,17 @@ TEST(NativeRender, CleanAlphaRemovesAStrayIslandAndKeepsTheBody) {
   cv::circle(stray, cv::Point(120, 120), 4, cv::Scalar(255), cv::FILLED);
   clean_alpha(stray, pose);
   EXPECT_EQ(cv::countNonZero(stray), 0);
+}
+
+// --detail auto's rule: the band's energy goes with the square of its strength, so the strength
+// for a sharpness goal is sqrt(goal / measured at 1), within [1, most]; nothing measured: 1.
+TEST(NativeRender, TheAutoDetailStrengthFollowsTheSquareOfTheShortfall) {
+  EXPECT_NEAR(detail_strength_for(0.191, 0.3, 1.5), std::sqrt(0.3 / 0.191), 1e-12);  // UBC B: 1.25
+  EXPECT_EQ(detail_strength_for(0.657, 0.3, 1.5), 1.0);  // sharp enough: never less than the band in full
+  EXPECT_EQ(detail_strength_for(0.01, 0.3, 1.5), 1.5);   // no more than `most`
+  EXPECT_EQ(detail_strength_for(std::nan(""), 0.3, 1.5), 1.0);
+  EXPECT_EQ(detail_strength_for(0, 0.3, 1.5), 1.0);
+  EXPECT_EQ(detail_strength_for(-1, 0.3, 1.5), 1.0);
 }
 
 TEST(NativeRender, BadDetailOptionsAreConfigErrors) {

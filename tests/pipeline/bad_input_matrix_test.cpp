@@ -159,6 +159,8 @@ std::vector<Case> cases() {
       {"sample: appearance model as behavior model", "sample {D}/good.mp4 --appearance-model " + kAppearance +
                                                          " --behavior-model " + kAppearance + " -o {O}/t.mp4", 5,
        "default.pt"},
+      {"transfer: --detail neither auto nor a number", "transfer {D}/good.mp4 {D}/good.mp4 --detail sharp -o {O}/t.mp4",
+       2, "auto or a number"},
       {"transfer: output folder missing", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model " + kAppearance +
                                               " -o {O}/no/t.mp4", 7, "{O}/no"},
       {"transfer: --at past the end", "transfer {D}/good.mp4 {D}/good.mp4 --appearance-model " + kAppearance +

@@ -19,6 +19,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "appearance/native_render.h"
 #include "appearance/person_crop.h"
 #include "io/core/error.h"
 #include "io/npz.h"
@@ -90,8 +91,16 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   // The shipped model is the aerobics woman's: at the start posture it gives her frame back, so
   // her frames' detail is pasted onto it.
   EXPECT_LT(j["appearance"]["start_render_l1"].get<double>(), 0.08) << j["appearance"].dump();
-  EXPECT_EQ(j["appearance"]["detail"], 1.0);
   EXPECT_FALSE(j["appearance"].contains("detail_off"));
+  // --detail auto (the default): the strength the rule gives for the sharpness measured at 1.
+  const json& automatic = j["appearance"]["detail_auto"];
+  ASSERT_TRUE(automatic["sharpness_at_1"].is_number()) << j["appearance"].dump();
+  const double strength = j["appearance"]["detail"].get<double>();
+  EXPECT_NEAR(strength, appearance::detail_strength_for(automatic["sharpness_at_1"].get<double>(),
+                                                        automatic["goal"].get<double>(), automatic["most"].get<double>()),
+              1e-3);
+  EXPECT_GE(strength, 1.0);
+  EXPECT_LE(strength, 1.5);
   // Behavior codes of the one window, and its distance to the source's.
   ASSERT_EQ(j["windows"].size(), 1u);
   EXPECT_GT(j["windows"][0]["d_beta"].get<double>(), 0);
@@ -171,6 +180,12 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   EXPECT_EQ(sharp["frames"], measured) << j["appearance"].dump();
   EXPECT_EQ(again["appearance"]["sharpness_vs_target"]["frames"], measured);
   EXPECT_GT(sharp["mean"].get<double>(), again["appearance"]["sharpness_vs_target"]["mean"].get<double>());
+  // A number is a fixed strength; where auto chose more, the person came out sharper than at 1.
+  const json fixed = parse(c.run(args + " --detail 1"));
+  EXPECT_EQ(fixed["appearance"]["detail"], 1.0);
+  EXPECT_FALSE(fixed["appearance"].contains("detail_auto"));
+  if (strength > 1.01)
+    EXPECT_GT(sharp["mean"].get<double>(), fixed["appearance"]["sharpness_vs_target"]["mean"].get<double>());
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
   EXPECT_EQ(again["frames"], 78);
