@@ -202,9 +202,22 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
     return b;
   });
   const auto t0 = std::chrono::steady_clock::now();
-  std::vector<appearance::RenderedCrop> rendered;
+  std::vector<appearance::RenderedCrop> rendered(crops.size());
   try {
-    rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+    // Frames calibrate_detail rendered already are not rendered again.
+    std::vector<BodyKeypoints> todo;
+    std::vector<size_t> where;
+    for (size_t i = 0; i < crops.size(); ++i) {
+      const auto it = calibration_renders_.find(first + static_cast<int64_t>(i));
+      if (it != calibration_renders_.end()) {
+        rendered[i] = std::move(it->second);
+        calibration_renders_.erase(it);
+      } else {
+        todo.push_back(crops[i]), where.push_back(i);
+      }
+    }
+    std::vector<appearance::RenderedCrop> made = renderer_->render(todo, static_cast<int>(std::max<size_t>(1, todo.size())));
+    for (size_t k = 0; k < where.size(); ++k) rendered[where[k]] = std::move(made[k]);
   } catch (...) {
     backgrounds.wait();  // it reads the backdrop: done before the backdrop may go
     throw;
@@ -279,20 +292,25 @@ double Compositor::calibrate_detail(double goal, double most, int samples) {
   std::vector<BodyKeypoints> crops;
   for (int64_t t : ts) crops.push_back(appearance::to_crop(joints_[t], boxes_[t], S));
   std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
+  for (size_t i = 0; i < ts.size(); ++i) calibration_renders_[ts[i]] = {rendered[i].bgr.clone(), rendered[i].alpha.clone()};  // compose() takes them
   appearance::DetailOptions at_one = detail_;
   at_one.strength = 1;
+  std::vector<double> measures(ts.size(), std::numeric_limits<double>::quiet_NaN());
+  cv::parallel_for_(cv::Range(0, static_cast<int>(ts.size())), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {  // as compose() measures its frames
+      appearance::RenderedCrop& r = rendered[i];
+      cv::threshold(r.alpha, r.alpha, 6, 255, cv::THRESH_TOZERO);
+      appearance::clean_alpha(r.alpha, crops[i]);
+      const appearance::NativeReference* ref = appearance::nearest_reference(*references_, joints_[ts[i]]);
+      if (!ref) continue;
+      const appearance::RenderedCrop big = appearance::native_crop(r, boxes_[ts[i]], joints_[ts[i]], ref, at_one);
+      measures[i] = appearance::sharpness_against(big.bgr, big.alpha, *ref, 2.0 * ref->frame.cols / S);
+    }
+  });
   double sum = 0;
   int n = 0;
-  for (size_t i = 0; i < ts.size(); ++i) {  // as compose() measures its frames
-    appearance::RenderedCrop& r = rendered[i];
-    cv::threshold(r.alpha, r.alpha, 6, 255, cv::THRESH_TOZERO);
-    appearance::clean_alpha(r.alpha, crops[i]);
-    const appearance::NativeReference* ref = appearance::nearest_reference(*references_, joints_[ts[i]]);
-    if (!ref) continue;
-    const appearance::RenderedCrop big = appearance::native_crop(r, boxes_[ts[i]], joints_[ts[i]], ref, at_one);
-    const double s = appearance::sharpness_against(big.bgr, big.alpha, *ref, 2.0 * ref->frame.cols / S);
-    if (std::isfinite(s)) sum += s, ++n;
-  }
+  for (double m : measures)
+    if (std::isfinite(m)) sum += m, ++n;
   const double measured = n > 0 ? sum / n : nan;
   detail_.strength = appearance::detail_strength_for(measured, goal, most);
   return measured;

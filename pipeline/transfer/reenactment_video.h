@@ -17,6 +17,7 @@
 
 #include <array>
 #include <cstdint>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -136,6 +137,7 @@ class Compositor {
   appearance::DetailOptions detail_;
   std::vector<appearance::BodyKeypoints> joints_;
   std::vector<appearance::CropBox> boxes_;
+  std::map<int64_t, appearance::RenderedCrop> calibration_renders_;  // by frame, until compose() uses them
 };
 
 // The crop of `frame` of `video` around its tracked joints, and those joints in crop px: the
