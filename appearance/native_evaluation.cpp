@@ -121,6 +121,9 @@ void NativeEvalOptions::validate() const {
   if (!(min_keypoint_score >= 0 && min_keypoint_score <= 1))
     fail("min_keypoint_score", fmt::format("{}", min_keypoint_score), "must be in [0, 1]");
   if (render_batch < 1) fail("render_batch", std::to_string(render_batch), "must be >= 1");
+  if (!(detail_goal >= 0)) fail("detail_goal", fmt::format("{}", detail_goal), "must be >= 0");
+  if (!(detail_most >= 1 && detail_most <= 2)) fail("detail_most", fmt::format("{}", detail_most), "must be in [1, 2]");
+  if (detail_samples < 1) fail("detail_samples", std::to_string(detail_samples), "must be >= 1");
   detail.validate();
 }
 
@@ -229,6 +232,31 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
     const PersonFrame& a = data.frames[plan.appearance];
     renderer.set_appearance({a.image}, {a.joints});
     const NativeReference reference = reference_of(a, frames, S);
+    DetailOptions detail = options.detail;
+    if (options.detail_auto) {  // as Compositor::calibrate_detail: frames spread, at strength 1, against their references
+      std::vector<int> picked;
+      const int n = std::min<int>(options.detail_samples, static_cast<int>(plan.held.size()));
+      for (int i = 0; i < n; ++i) picked.push_back(plan.held[(2 * i + 1) * plan.held.size() / (2 * n)]);
+      std::vector<BodyKeypoints> poses;
+      for (int h : picked) poses.push_back(data.frames[h].joints);
+      std::vector<RenderedCrop> low = renderer.render(poses, options.render_batch);
+      DetailOptions at_one = detail;
+      at_one.strength = 1;
+      double sum = 0;
+      int measured = 0;
+      for (size_t k = 0; k < picked.size(); ++k) {
+        const PersonFrame& h = data.frames[picked[k]];
+        clean_alpha(low[k].alpha, h.joints);
+        const NativeReference nearest = reference_of(data.frames[neighbour.at(picked[k])], frames, S);
+        const RenderedCrop big = native_crop(low[k], h.box, to_image(h.joints, h.box, S), &nearest, at_one);
+        const double sharp = sharpness_against(big.bgr, big.alpha, nearest, 2.0 * nearest.box.side_px / S);
+        if (std::isfinite(sharp)) sum += sharp, ++measured;
+      }
+      const double at_1 = measured > 0 ? sum / measured : std::numeric_limits<double>::quiet_NaN();
+      detail.strength = detail_strength_for(at_1, options.detail_goal, options.detail_most);
+      spdlog::info("'{}': detail strength {:.3f} (sharpness against the nearest training frames {:.3f} at 1, goal {})",
+                   video.path, detail.strength, at_1, options.detail_goal);
+    }
     std::array<Sums, 3> sums;
     // The previous held-out frame's composites (per method) and truth, for the flicker at native size.
     struct Previous {
@@ -293,7 +321,7 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
             } else if (m == 2) {
               ref = &reference;
             }
-            const RenderedCrop big = native_crop(low[k], h.box, pose_px, ref, options.detail);
+            const RenderedCrop big = native_crop(low[k], h.box, pose_px, ref, m == 2 ? detail : options.detail);
             pred = composite_over_grey(rebox(big.bgr, h.box, judge, N), rebox(big.alpha, h.box, judge, N));
           }
           Sums& s = sums[m];
@@ -341,6 +369,7 @@ std::vector<NativeScores> evaluate_native(const std::shared_ptr<AppearanceModel>
     }
     const std::string name = std::filesystem::path(video.path).filename().string();
     for (int m = 0; m < 3; ++m) rows.push_back(sums[m].scores(name, kMethods[m])), all[m].add(sums[m]);
+    rows.back().detail_strength = detail.strength;
   }
   if (plans.size() > 1)
     for (int m = 0; m < 3; ++m) rows.push_back(all[m].scores("all", kMethods[m]));
@@ -374,7 +403,7 @@ std::string to_json(const std::vector<NativeScores>& rows, const NativeEvalOptio
     << ", \"min_keypoint_score\": " << json_number(o.min_keypoint_score)
     << ", \"precision\": \"" << render_precision_name(o.precision) << "\", \"detail\": {\"strength\": "
     << json_number(o.detail.strength) << ", \"agreement_grey\": " << json_number(o.detail.agreement_grey)
-    << ", \"cut_px\": " << o.detail.cut_px << "}}, \"rows\": [";
+    << ", \"cut_px\": " << o.detail.cut_px << ", \"auto\": " << (o.detail_auto ? "true" : "false") << "}}, \"rows\": [";
   for (size_t i = 0; i < rows.size(); ++i) {
     const NativeScores& r = rows[i];
     s << (i ? ", " : "") << "{\"person\": " << json_string(r.person) << ", \"method\": " << json_string(r.method)
@@ -384,7 +413,7 @@ std::string to_json(const std::vector<NativeScores>& rows, const NativeEvalOptio
       << ", \"pose_error\": " << json_number(r.pose_error) << ", \"pose_missed\": " << json_number(r.pose_missed)
       << ", \"face_l1\": " << json_number(r.face_l1) << ", \"face_sharpness\": " << json_number(r.face_sharpness)
       << ", \"hands_l1\": " << json_number(r.hands_l1) << ", \"hands_sharpness\": " << json_number(r.hands_sharpness)
-      << ", \"flicker\": " << json_number(r.flicker)
+      << ", \"flicker\": " << json_number(r.flicker) << ", \"detail_strength\": " << json_number(r.detail_strength)
       << ", \"seconds_per_frame\": " << json_number(r.seconds_per_frame) << "}";
   }
   s << "]}";

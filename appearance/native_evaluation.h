@@ -37,6 +37,7 @@
 #include <array>
 #include <functional>
 #include <memory>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -58,6 +59,12 @@ struct NativeEvalOptions {
   int render_batch = 8;
   RenderPrecision precision = RenderPrecision::kFloat32;
   DetailOptions detail;            // "model, native"
+  // "model, native" with each person's strength chosen as `transfer --detail auto` does
+  // (detail_strength_for): from held-out frames spread over the person's, rendered at strength 1
+  // and judged against their nearest training frame (not the truth); detail.strength is then unused.
+  bool detail_auto = false;
+  double detail_goal = 0.3, detail_most = 1.5;
+  int detail_samples = 8;
   bool detail_from_nearest = true; // its detail from the nearest-pose training frame (as the transfer takes
                                    // the nearest of its references), else from the appearance frame
   std::string examples_dir;        // if set: per person, the first held-out frame as a PNG (see below)
@@ -73,6 +80,7 @@ struct NativeScores {
   double pose_error = 0, pose_missed = 0;
   double face_l1 = 0, face_sharpness = 0, hands_l1 = 0, hands_sharpness = 0;  // NaN without boxes
   double flicker = 0;  // NaN without consecutive held-out frames
+  double detail_strength = std::numeric_limits<double>::quiet_NaN();  // "model, native": the strength used
   double seconds_per_frame = 0;  // the prediction's, not the scoring's
 };
 

@@ -60,6 +60,7 @@ struct EvalAppearanceCliOptions {
   appearance::DetailOptions detail;
   std::string examples;  // --native: folder of example PNGs
   bool detail_from_appearance = false;
+  bool detail_auto = false;  // --detail-auto
 };
 
 // The grid's folder is checked before minutes of work, not after.
@@ -105,6 +106,7 @@ int run_eval_native(const EvalAppearanceCliOptions& o, const GlobalOptions& glob
   options.detail = o.detail;
   options.examples_dir = o.examples;
   options.detail_from_nearest = !o.detail_from_appearance;
+  options.detail_auto = o.detail_auto;
   if (!options.examples_dir.empty() && !std::filesystem::is_directory(options.examples_dir))
     throw Error(ErrorCode::kOutput, "--examples '" + o.examples + "': no such folder; create it first");
   options.validate();  // before anything is loaded
@@ -174,6 +176,8 @@ void add_eval_appearance(CLI::App& eval, const GlobalOptions& global, Run& run) 
                                      "the reference frame's detail) against the real frame, with sharpness");
   a->add_option("--detail-strength", o->detail.strength, "--native: how much of the reference's detail (0 = none)")
       ->capture_default_str();
+  a->add_flag("--detail-auto", o->detail_auto, "--native: each person's strength as 'transfer --detail auto' chooses it "
+                                             "(instead of --detail-strength)");
   a->add_option("--detail-agreement", o->detail.agreement_grey, "--native: grey levels of disagreement between "
                                                                 "warp and render at which the detail is off")
       ->capture_default_str();

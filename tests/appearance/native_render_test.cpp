@@ -348,6 +348,26 @@ TEST_F(NativeEval, TheDetailIsSharperThanTheUpscaleAtNoWorseMaskedL1) {
   EXPECT_EQ(pngs, 1);
 }
 
+// --detail-auto: each person's strength from the rule. A goal already met keeps 1 (the same
+// scores as a fixed 1); one out of reach takes `most`, and the person comes out sharper.
+TEST_F(NativeEval, TheAutoDetailStrengthIsThePersonsAndReported) {
+  auto model = std::make_shared<AppearanceModel>(load_appearance_model(default_appearance_model_path()));
+  NativeEvalOptions o;
+  o.max_frames_per_person = 3;
+  const NativeScores fixed = evaluate_native(model, *data_, o)[2];
+  EXPECT_EQ(fixed.detail_strength, 1.0);
+  o.detail_auto = true;
+  o.detail_goal = 0;
+  const NativeScores met = evaluate_native(model, *data_, o)[2];
+  EXPECT_EQ(met.detail_strength, 1.0);
+  EXPECT_EQ(met.psnr, fixed.psnr);
+  EXPECT_EQ(met.sharpness, fixed.sharpness);
+  o.detail_goal = 100;
+  const NativeScores most = evaluate_native(model, *data_, o)[2];
+  EXPECT_EQ(most.detail_strength, o.detail_most);
+  EXPECT_GT(most.sharpness, fixed.sharpness);
+}
+
 TEST_F(NativeEval, AMissingVideoIsAnInputErrorNamingIt) {
   PersonDataset moved = *data_;
   moved.videos[0].path = dir_->file("gone.mp4");

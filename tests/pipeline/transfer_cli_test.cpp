@@ -184,8 +184,9 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
   const json fixed = parse(c.run(args + " --detail 1"));
   EXPECT_EQ(fixed["appearance"]["detail"], 1.0);
   EXPECT_FALSE(fixed["appearance"].contains("detail_auto"));
-  if (strength > 1.01)
+  if (strength > 1.01) {
     EXPECT_GT(sharp["mean"].get<double>(), fixed["appearance"]["sharpness_vs_target"]["mean"].get<double>());
+  }
   EXPECT_TRUE(again["source"]["cached"].get<bool>());
   EXPECT_TRUE(again["target"]["cached"].get<bool>());
   EXPECT_EQ(again["frames"], 78);
