@@ -63,7 +63,7 @@ struct NativeEvalOptions {
   // (detail_strength_for): from held-out frames spread over the person's, rendered at strength 1
   // and judged against their nearest training frame (not the truth); detail.strength is then unused.
   bool detail_auto = false;
-  double detail_goal = 0.3, detail_most = 1.5;
+  double detail_goal = 0.3, detail_most = 1.25;  // transfer's
   int detail_samples = 8;
   bool detail_from_nearest = true; // its detail from the nearest-pose training frame (as the transfer takes
                                    // the nearest of its references), else from the appearance frame

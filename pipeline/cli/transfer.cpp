@@ -181,9 +181,10 @@ constexpr int kDetailReferences = 24;
 constexpr double kForeignModelL1 = 0.12;
 // --detail auto: the strength (1 .. kDetailMostStrength) that brings the rendered person's sharpness
 // against the target's own video to the goal, measured on kDetailSamples frames spread over the
-// output before the render (docs/results/native.md: UBC B's soft video 0.19 -> 0.30 in a transfer;
-// the aerobics woman's and UBC A's, sharper already, keep about 1).
-constexpr double kDetailSharpnessGoal = 0.3, kDetailMostStrength = 1.5;
+// output before the render (docs/results/native.md: UBC B's soft video 0.19 -> 0.28 in a transfer;
+// the aerobics woman, sharper already, keeps 1). Past 1.25 the held-out frames lost fidelity (the
+// dumbbell man at 1.48: PSNR -0.27 dB, masked L1 +0.0011; at 1.25: -0.11 dB, +0.0004).
+constexpr double kDetailSharpnessGoal = 0.3, kDetailMostStrength = 1.25;
 constexpr int kDetailSamples = 8;
 double start_render_l1(appearance::Renderer& renderer, const AppearanceReference& ref) {
   const appearance::RenderedCrop r = renderer.render({ref.joints}, 1).front();
@@ -967,7 +968,7 @@ void add_common(CLI::App* c, ReenactCliOptions& o) {
                                             "rendered poses (in the JSON summary)");
   c->add_option("--detail", o.detail, "How much of the target frame's own detail (texture, face, hands) the person "
                                       "takes at their size in the video: 0 = the renderer's crop scaled up, 1 = full, "
-                                      "up to 2; auto = 1 to 1.5, as much as brings the person to a third of the "
+                                      "up to 2; auto = 1 to 1.25, as much as brings the person to a third of the "
                                       "video's own sharpness (a soft video takes more)")
       ->capture_default_str()
       ->check([](const std::string& v) {

@@ -100,7 +100,7 @@ TEST(TransferCli, RendersTheTargetPersonDoingTheSourceBehaviourOverTheCleanPlate
                                                         automatic["goal"].get<double>(), automatic["most"].get<double>()),
               1e-3);
   EXPECT_GE(strength, 1.0);
-  EXPECT_LE(strength, 1.5);
+  EXPECT_LE(strength, automatic["most"].get<double>());
   // Behavior codes of the one window, and its distance to the source's.
   ASSERT_EQ(j["windows"].size(), 1u);
   EXPECT_GT(j["windows"][0]["d_beta"].get<double>(), 0);
