@@ -189,6 +189,17 @@ Compositor::Compositor(std::shared_ptr<appearance::Renderer> renderer, std::shar
                 fmt::join(moved, " "));
 }
 
+namespace {
+
+// The alpha's faint tail (a few /255 far from the body) would tint the plate, and its islands away
+// from the body would paste blotches: cut both.
+void tidy_alpha(cv::Mat& alpha, const BodyKeypoints& crop_joints) {
+  cv::threshold(alpha, alpha, 6, 255, cv::THRESH_TOZERO);
+  appearance::clean_alpha(alpha, crop_joints);
+}
+
+}  // namespace
+
 std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
   const int S = renderer_->resolution();
   const int64_t end = std::min(first + count, frames());
@@ -239,10 +250,7 @@ std::vector<ComposedFrame> Compositor::compose(int64_t first, int64_t count) {
     for (int i = range.start; i < range.end; ++i) {
       ComposedFrame& f = out[i];
       const int64_t t = first + i;
-      // The alpha's faint tail (a few /255 far from the body) would tint the plate, and its islands
-      // away from the body would paste blotches: cut both.
-      cv::threshold(f.crop.alpha, f.crop.alpha, 6, 255, cv::THRESH_TOZERO);
-      appearance::clean_alpha(f.crop.alpha, crops[i]);
+      tidy_alpha(f.crop.alpha, crops[i]);
       f.frame = f.background.clone();
       const appearance::NativeReference* ref =
           references_ ? appearance::nearest_reference(*references_, joints_[t]) : nullptr;
@@ -291,16 +299,18 @@ double Compositor::calibrate_detail(double goal, double most, int samples) {
   ts.erase(std::unique(ts.begin(), ts.end()), ts.end());
   std::vector<BodyKeypoints> crops;
   for (int64_t t : ts) crops.push_back(appearance::to_crop(joints_[t], boxes_[t], S));
+  const auto t0 = std::chrono::steady_clock::now();
   std::vector<appearance::RenderedCrop> rendered = renderer_->render(crops, static_cast<int>(crops.size()));
-  for (size_t i = 0; i < ts.size(); ++i) calibration_renders_[ts[i]] = {rendered[i].bgr.clone(), rendered[i].alpha.clone()};  // compose() takes them
+  network_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  for (size_t i = 0; i < ts.size(); ++i)  // compose() takes them instead of rendering these frames again
+    calibration_renders_[ts[i]] = {rendered[i].bgr.clone(), rendered[i].alpha.clone()};
   appearance::DetailOptions at_one = detail_;
   at_one.strength = 1;
   std::vector<double> measures(ts.size(), std::numeric_limits<double>::quiet_NaN());
   cv::parallel_for_(cv::Range(0, static_cast<int>(ts.size())), [&](const cv::Range& range) {
     for (int i = range.start; i < range.end; ++i) {  // as compose() measures its frames
       appearance::RenderedCrop& r = rendered[i];
-      cv::threshold(r.alpha, r.alpha, 6, 255, cv::THRESH_TOZERO);
-      appearance::clean_alpha(r.alpha, crops[i]);
+      tidy_alpha(r.alpha, crops[i]);
       const appearance::NativeReference* ref = appearance::nearest_reference(*references_, joints_[ts[i]]);
       if (!ref) continue;
       const appearance::RenderedCrop big = appearance::native_crop(r, boxes_[ts[i]], joints_[ts[i]], ref, at_one);
